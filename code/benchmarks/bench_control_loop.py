@@ -1,0 +1,116 @@
+"""Control-step cost: youbot-capstone's fast path against a straightforward modern_robotics loop.
+
+Both loops track the same reference (the default task's) from the same start with the same gains.
+The MR loop is the straightforward implementation with the course's function boundaries, as public
+solutions write it: the reference row -> T_se,d, X from FKinBody, FeedbackControl with TransInv /
+MatrixLog6 / Adjoint, the Jacobian from FKinBody + Adjoint + JacobianBody, numpy.linalg.pinv, and
+NextState with numpy odometry; each step's configuration is kept.  (It has no joint limits, weights
+or posture term, which the fast loop does all of.)  Prints µs per step of both and the ratio.
+
+    python code/benchmarks/bench_control_loop.py [--steps N] [--repeat R]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import modern_robotics as mr
+import numpy as np
+
+from youbot_capstone import youbot as yb
+from youbot_capstone.simulation import simulate
+from youbot_capstone.task import default_task
+
+# --- the straightforward modern_robotics implementation, with the course's function boundaries ---
+
+
+def mr_next_state(config, controls, dt, max_speed):
+    """Milestone 1 as usually written: clip, Euler step, odometry with numpy."""
+    speeds = np.clip(controls, -max_speed, max_speed)
+    new = config.copy()
+    new[3:8] = config[3:8] + speeds[4:9] * dt
+    new[8:12] = config[8:12] + speeds[0:4] * dt
+    Vb = yb.F @ (speeds[0:4] * dt)
+    wz, vx, vy = Vb
+    if abs(wz) < 1e-12:
+        dqb = np.array([0.0, vx, vy])
+    else:
+        dqb = np.array([wz, (vx * np.sin(wz) + vy * (np.cos(wz) - 1)) / wz,
+                        (vy * np.sin(wz) + vx * (1 - np.cos(wz))) / wz])
+    phi = config[0]
+    R = np.array([[1, 0, 0], [0, np.cos(phi), -np.sin(phi)], [0, np.sin(phi), np.cos(phi)]])
+    new[0:3] = config[0:3] + R @ dqb
+    return new
+
+
+def mr_pose(config):
+    phi, x, y = config[0:3]
+    Tsb = np.array([[np.cos(phi), -np.sin(phi), 0, x], [np.sin(phi), np.cos(phi), 0, y],
+                    [0, 0, 1, yb.CHASSIS_HEIGHT], [0, 0, 0, 1]])
+    return Tsb @ yb.T_b0 @ mr.FKinBody(yb.M_0e, yb.B_LIST, config[3:8])
+
+
+def mr_jacobian(config):
+    T0e = mr.FKinBody(yb.M_0e, yb.B_LIST, config[3:8])
+    J_base = mr.Adjoint(mr.TransInv(T0e) @ mr.TransInv(yb.T_b0)) @ yb.F6
+    J_arm = mr.JacobianBody(yb.B_LIST, config[3:8])
+    return np.hstack((J_base, J_arm))
+
+
+def mr_feedback_control(X, Xd, Xd_next, Kp, Ki, dt, integral):
+    X_inv_Xd = mr.TransInv(X) @ Xd
+    Xerr = mr.se3ToVec(mr.MatrixLog6(X_inv_Xd))
+    Vd = mr.se3ToVec(mr.MatrixLog6(mr.TransInv(Xd) @ Xd_next) / dt)
+    integral = integral + Xerr * dt
+    V = mr.Adjoint(X_inv_Xd) @ Vd + Kp @ Xerr + Ki @ integral
+    return V, Xerr, integral
+
+
+def row_to_T(row):
+    return np.array([[row[0], row[1], row[2], row[9]], [row[3], row[4], row[5], row[10]],
+                     [row[6], row[7], row[8], row[11]], [0, 0, 0, 1]])
+
+
+def mr_loop(task, ref: np.ndarray, steps: int, tolerance: float) -> float:
+    """Seconds for ``steps`` passes of the straightforward modern_robotics control loop."""
+    dt = 0.01
+    config = task.robot_initial[:12].copy()
+    integral = np.zeros(6)
+    max_speed = task.max_speeds
+    lines, errors = [], []
+    t0 = time.perf_counter()
+    for i in range(steps):
+        Xd, Xd_next = row_to_T(ref[i]), row_to_T(ref[i + 1])
+        X = mr_pose(config)
+        V, Xerr, integral = mr_feedback_control(X, Xd, Xd_next, task.Kp, task.Ki, dt, integral)
+        Je = mr_jacobian(config)
+        # numpy's rcond is relative to the largest singular value; make the cut absolute as ours
+        sv_max = np.linalg.norm(Je, 2)
+        speeds = np.linalg.pinv(Je, rcond=tolerance / sv_max) @ V
+        config = mr_next_state(config, speeds, dt, max_speed)
+        lines.append(np.append(config, ref[i + 1, 12]))
+        errors.append(Xerr)
+    return time.perf_counter() - t0
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--steps", type=int, default=2000, help="control steps per MR run (default 2000)")
+    parser.add_argument("--repeat", type=int, default=3, help="runs of each; the best is reported")
+    args = parser.parse_args(argv)
+    task = default_task()
+    fast = [simulate(task) for _ in range(args.repeat)]
+    n_fast = len(fast[0].reference) - 1
+    fast_us = min(r.elapsed for r in fast) / n_fast * 1e6
+    steps = min(args.steps, n_fast)
+    ref = fast[0].reference
+    mr_us = min(mr_loop(task, ref, steps, task.sv_tolerance) for _ in range(args.repeat)) / steps * 1e6
+    print(f"{'loop':28s} {'µs/step':>9s}")
+    print(f"{'youbot-capstone simulate':28s} {fast_us:9.1f}   ({n_fast} steps, default task)")
+    print(f"{'modern_robotics loop':28s} {mr_us:9.1f}   ({steps} steps)")
+    print(f"speed-up: {mr_us / fast_us:.1f}x")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,307 @@
+"""The ``youbot-capstone`` command: run, check, replay, sweep.
+
+``main(argv) -> int`` is the entry point.  Errors a user can cause print one line on stderr,
+``error: <field>: <problem>``, and exit with status 2; nothing in the output folder changes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shlex
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+from . import __version__
+
+EXIT_OK, EXIT_WRONG, EXIT_USAGE = 0, 1, 2
+
+
+class UsageError(Exception):
+    """A user error the CLI reports as one line and exit status 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse whose usage errors are one line (plus the usage) and exit 2, as everywhere here."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.print_usage(sys.stderr)
+        print(f"error: {message}", file=sys.stderr)
+        raise SystemExit(EXIT_USAGE)
+
+
+def _fail(message: str) -> int:
+    print(f"error: {message}", file=sys.stderr)
+    return EXIT_USAGE
+
+
+# --- run ---------------------------------------------------------------------------------------
+
+RUN_HELP = """\
+Plan the eight-segment reference for TASK, simulate the youBot tracking it with feedforward + PI
+control, and write into DIR (default: the task's folder):
+
+  youbot.csv   the CoppeliaSim Scene 6 CSV: 13 values a line (φ, x, y, J1..J5, W1..W4, gripper),
+               one line per 0.01 s, no header
+  Xerr.csv     X_err (ωx, ωy, ωz, vx, vy, vz) for each CSV line, no header
+  Xerr.pdf     the six components of X_err against time, gripper events marked (and Xerr.png)
+  log.txt      how the program was called, its inputs, gains and what it did
+  README.txt   controller, gains, cube poses, initial error and what the run shows
+
+Every file is written to a temporary name and renamed into place, so a crash or Ctrl-C never leaves
+a half-written file and earlier outputs survive until the new ones are complete.  The run ends with
+the kinematic check of its own CSV (see `youbot-capstone check --help`).
+
+exit status: 0 the CSV is right, 1 the program's own CSV failed the check, 2 bad input
+"""
+
+
+def _output_dir(task_arg: str, out: str | None) -> Path:
+    if out is not None:
+        return Path(out)
+    p = Path(task_arg)
+    return p if p.is_dir() else p.parent
+
+
+def _display(path: Path) -> str:
+    """A folder as the user would type it: relative to the working directory when inside it."""
+    absolute = path.resolve()
+    try:
+        return str(absolute.relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(absolute)
+
+
+def _prepare_dir(path: Path) -> None:
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"--out: cannot create the folder {path}: {exc.strerror or exc}") from None
+    if not path.is_dir():
+        raise UsageError(f"--out: {path} is not a folder")
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise UsageError(f"--out: cannot write into {path}")
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from .check import check_csv
+    from .outputs import csv_text, render_outputs, write_files
+    from .simulation import simulate
+    from .task import TaskError, load_task
+
+    try:
+        task = load_task(args.task)
+    except TaskError as exc:
+        return _fail(str(exc))
+    out = _output_dir(args.task, args.out)
+    try:
+        _prepare_dir(out)
+    except UsageError as exc:
+        return _fail(str(exc))
+    say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
+    command = "youbot-capstone run " + " ".join(shlex.quote(a) for a in args.argv)
+    say("Generating animation csv file.")
+    t0 = time.perf_counter()
+    result = simulate(task)
+    t_sim = time.perf_counter() - t0
+    # Check the CSV as it is written (8 decimals), not the unrounded simulation.
+    written = np.loadtxt(csv_text(result.configs).splitlines(), delimiter=",")
+    verdict = check_csv(task, written)
+    say("Writing error plot data.")
+    folder = _display(out)
+    files = render_outputs(result, verdict, command=command, folder=folder)
+    try:
+        paths = write_files(out, files)
+    except OSError as exc:
+        return _fail(f"--out: cannot write into {out}: {exc.strerror or exc}")
+    say(
+        f"  {len(result.configs)} lines; control loop {result.elapsed * 1e3:.0f} ms "
+        f"({result.elapsed / max(1, len(result.reference) - 1) * 1e6:.1f} µs per step); "
+        f"simulation {t_sim:.2f} s"
+    )
+    say(f"  wrote {', '.join(p.name for p in paths)} to {out}")
+    say(verdict.summary())
+    say("Done.")
+    return EXIT_OK if verdict.ok else EXIT_WRONG
+
+
+# --- check -------------------------------------------------------------------------------------
+
+CHECK_HELP = """\
+The kinematic verdict on a CSV for TASK, without physics: the grasp (offsets of {e} from the cube's
+grasp pose in mm, closing-axis and approach angles in degrees), stillness during the two 63-line
+gripper holds, where the carried cube is released against the goal, wheel and joint speeds against
+the task's limits, joint limits, and that every line's chassis motion is the odometry of its wheel
+motion.  Thresholds: grasp within 10 mm horizontally and 15 mm vertically, closing axis within 10°
+of a pair of faces; holds move ≤ 5 mm; release within 10 mm and 5° (mod 90°) of the goal, upright,
+±5 mm of resting height.
+
+With --json the last line of stdout is one JSON object with "ok", "problems" and every figure.
+
+exit status: 0 right, 1 wrong, 2 bad input (missing or malformed task or CSV)
+"""
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    from .check import check_csv
+    from .outputs import CSV_NAME, CSVError, read_csv
+    from .task import TaskError, load_task, task_path
+
+    try:
+        task = load_task(args.task)
+    except TaskError as exc:
+        return _fail(str(exc))
+    csv = Path(args.csv) if args.csv else task_path(args.task).parent / CSV_NAME
+    try:
+        configs = read_csv(csv)
+    except CSVError as exc:
+        return _fail(str(exc))
+    verdict = check_csv(task, configs)
+    print(verdict.summary())
+    if args.json:
+        print(json.dumps(verdict.to_dict(), sort_keys=True))
+    return EXIT_OK if verdict.ok else EXIT_WRONG
+
+
+# --- replay (physics extra) --------------------------------------------------------------------
+
+REPLAY_HELP = """\
+Replay a CSV in the MuJoCo stand-in for CoppeliaSim Scene 6 (contact physics for the fingers, the
+cube and the floor; every other joint follows the CSV exactly) and say where the cube ended.  The
+cube starts at TASK's cube.initial; success means it rests on the floor within 2 cm and 10° of
+cube.goal.  --video renders the replay to an MP4 (offscreen; set MUJOCO_GL=egl on a headless machine).
+
+Needs the optional extra:  pip install -e ".[sim]"
+
+exit status: 0 the cube ended at the goal, 1 it did not, 2 bad input
+"""
+
+
+def _physics_cli():
+    try:
+        from .physics import cli as physics_cli
+    except ImportError as exc:
+        raise UsageError(f'replay needs MuJoCo: pip install -e ".[sim]" ({exc})') from None
+    return physics_cli
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    try:
+        physics_cli = _physics_cli()
+    except UsageError as exc:
+        return _fail(str(exc))
+    return int(physics_cli.run_replay(args))
+
+
+# --- sweep -------------------------------------------------------------------------------------
+
+SWEEP_HELP = """\
+Run N random tasks from the envelope the program must handle (cube start and goal 0.4-2.5 m from the
+robot, any yaw; the robot at any heading within 0.3 m of the origin with an arm start in the issue's
+box) and check each CSV; with --physics also replay each in MuJoCo.  Prints a progress bar, the
+success rate, the worst figures, and the task file of every failure (written to DIR/failures).
+
+exit status: 0 every task succeeded, 1 some failed, 2 bad input
+"""
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from .sweep import run_sweep
+
+    if args.n < 1:
+        return _fail("N: must be a positive number of tasks")
+    if args.jobs < 1:
+        return _fail("--jobs: must be >= 1")
+    if args.physics:
+        try:
+            _physics_cli()
+        except UsageError as exc:
+            return _fail(str(exc))
+    out = Path(args.out) if args.out else None
+    if out is not None:
+        try:
+            _prepare_dir(out)
+        except UsageError as exc:
+            return _fail(str(exc))
+    return run_sweep(args.n, seed=args.seed, jobs=args.jobs, physics=args.physics, out=out,
+                     progress=not args.quiet)
+
+
+# --- parser ------------------------------------------------------------------------------------
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="youbot-capstone",
+        description="The Modern Robotics capstone, mobile manipulation with the KUKA youBot: plan, "
+        "simulate and control, write CoppeliaSim Scene 6 CSVs, and check them.",
+        epilog="Each command has its own --help.  TASK is a task.toml or a folder holding one; "
+        "see README.md for every task-file key.",
+    )
+    parser.add_argument("--version", action="version", version=f"youbot-capstone {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+
+    p = sub.add_parser("run", help="plan, simulate and write the CSV, X_err, plot and log",
+                       description=RUN_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("task", metavar="TASK", help="a task.toml, or a folder holding one")
+    p.add_argument("--out", metavar="DIR", help="output folder (default: the task's folder); created if needed")
+    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("check", help="kinematic verdict on a CSV (no physics)",
+                       description=CHECK_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("task", metavar="TASK", help="a task.toml, or a folder holding one")
+    p.add_argument("--csv", metavar="FILE", help="the CSV to check (default: youbot.csv beside the task)")
+    p.add_argument("--json", action="store_true", help="end with one JSON line of every figure")
+    p.set_defaults(func=cmd_check)
+
+    p = sub.add_parser("replay", help="replay a CSV in the MuJoCo Scene 6 stand-in [sim extra]",
+                       description=REPLAY_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
+    try:
+        from .physics.cli import add_replay_arguments
+    except ImportError:
+        p.add_argument("task", metavar="TASK", help="a task.toml, or a folder holding one")
+        p.add_argument("--csv", metavar="FILE", help="the CSV to replay (default: youbot.csv beside the task)")
+        p.add_argument("--json", action="store_true", help="end with one JSON line of the result")
+        p.add_argument("--video", metavar="FILE.mp4", help="render the replay to this MP4")
+    else:
+        add_replay_arguments(p)
+    p.set_defaults(func=cmd_replay)
+
+    p = sub.add_parser("sweep", help="run and check N random tasks from the envelope",
+                       description=SWEEP_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("n", metavar="N", type=int, help="number of random tasks")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0): the same seed, the same tasks")
+    p.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="worker processes (default: all cores)")
+    p.add_argument("--physics", action="store_true", help="also replay each CSV in MuJoCo [sim extra]")
+    p.add_argument("--out", metavar="DIR", help="write a summary and the failing task files here")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_sweep)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    if args.command is None:
+        parser.print_help()
+        return EXIT_USAGE
+    args.argv = argv[1:]
+    try:
+        return int(args.func(args))
+    except KeyboardInterrupt:
+        print("interrupted: no output file was left half-written", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

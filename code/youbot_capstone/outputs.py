@@ -1,0 +1,374 @@
+"""Everything ``run`` writes: youbot.csv, Xerr.csv, Xerr.pdf, log.txt, README.txt — atomically.
+
+All outputs are produced in memory first, then each is written to a temporary file in the output
+folder and renamed into place (``os.replace`` is atomic on POSIX and Windows).  A crash or Ctrl-C
+therefore never leaves a half-written file, and until the renames the previous outputs are intact.
+The text outputs contain no timestamps or timings, so a fresh run reproduces them byte for byte.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import os
+import tempfile
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+from matplotlib.figure import Figure
+
+from . import __version__
+from .check import Verdict
+from .lie import rotation_angle
+from .simulation import Result
+from .youbot import DT, end_effector_pose
+
+__all__ = [
+    "CSVError",
+    "read_csv",
+    "csv_text",
+    "xerr_text",
+    "error_plot",
+    "error_stats",
+    "ErrorStats",
+    "log_text",
+    "readme_text",
+    "render_outputs",
+    "write_files",
+    "atomic_write",
+    "CSV_NAME",
+    "XERR_NAME",
+]
+
+CSV_NAME = "youbot.csv"
+XERR_NAME = "Xerr.csv"
+PLOT_NAME = "Xerr.pdf"
+PNG_NAME = "Xerr.png"
+LOG_NAME = "log.txt"
+README_NAME = "README.txt"
+
+#: |X_err| below this counts as converged (the course's "very little error").
+CONVERGED = 1e-3
+COMPONENTS = ("ωx", "ωy", "ωz", "vx", "vy", "vz")
+
+
+class CSVError(ValueError):
+    """A CSV that is not a valid Scene 6 file; ``str()`` is one line naming the problem."""
+
+
+def read_csv(path: str | os.PathLike[str], *, min_lines: int = 2) -> np.ndarray:
+    """Read and validate a 13-column Scene 6 CSV: numbers only, finite, gripper 0 or 1.
+
+    Raises ``CSVError`` with a one-line message (the line number where it helps).
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise CSVError(f"csv: no file at {p}")
+    try:
+        text = p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise CSVError(f"csv: cannot read {p}: {exc}") from None
+    rows = []
+    for n, line in enumerate(text.splitlines(), 1):
+        if not line.strip():
+            continue
+        cells = line.split(",")
+        if len(cells) != 13:
+            raise CSVError(f"csv: line {n} has {len(cells)} values, a Scene 6 line has 13")
+        try:
+            row = [float(c) for c in cells]
+        except ValueError:
+            raise CSVError(f"csv: line {n} has a value that is not a number") from None
+        if not all(math.isfinite(v) for v in row):
+            raise CSVError(f"csv: line {n} has nan or inf")
+        if row[12] not in (0.0, 1.0):
+            raise CSVError(f"csv: line {n}: the gripper state is {cells[12].strip()}, not 0 or 1")
+        rows.append(row)
+    if len(rows) < min_lines:
+        raise CSVError(f"csv: {p} has {len(rows)} lines, at least {min_lines} are needed")
+    return np.array(rows)
+
+
+def csv_text(configs: npt.ArrayLike) -> str:
+    """The Scene 6 CSV: 13 comma-separated values per line, 8 decimals, gripper as 0/1."""
+    C = np.asarray(configs, dtype=float)
+    buf = io.StringIO()
+    np.savetxt(buf, C, delimiter=",", fmt=["%.8f"] * 12 + ["%d"])
+    return buf.getvalue()
+
+
+def xerr_text(xerr: npt.ArrayLike) -> str:
+    """X_err log: ωx, ωy, ωz, vx, vy, vz per CSV line (no header; 0.01 s apart)."""
+    buf = io.StringIO()
+    np.savetxt(buf, np.asarray(xerr, dtype=float), delimiter=",", fmt="%.10e")
+    return buf.getvalue()
+
+
+@dataclass
+class ErrorStats:
+    """How X_err converged (figures for README.txt and the tests)."""
+
+    initial_position_m: float  #: |p_d - p| at t = 0
+    initial_angle_deg: float  #: rotation between X and X_d at t = 0
+    initial_norm: float  #: |X_err(0)|
+    converged_time: float | None  #: first time after which |X_err| stays < 1e-3 [s]
+    segment1_end: float  #: [s]
+    grasp_time: float  #: the gripper starts closing [s]
+    overshoot: tuple[float, ...]  #: per component: largest excursion past zero / |initial value|
+    max_after_convergence: float  #: largest |X_err| after converged_time
+
+
+def error_stats(result: Result) -> ErrorStats:
+    """Convergence figures of a run's X_err."""
+    e = result.xerr
+    norm = np.linalg.norm(e, axis=1)
+    above = np.flatnonzero(norm >= CONVERGED)
+    conv_line = 0 if len(above) == 0 else int(above[-1]) + 1
+    converged = None if conv_line >= len(norm) else conv_line * DT
+    X0 = end_effector_pose(result.configs[0])
+    Xd0 = result.reference[0]
+    R_d = Xd0[0:9].reshape(3, 3)
+    p_d = Xd0[9:12]
+    over = []
+    for i in range(6):
+        e0 = e[0, i]
+        if abs(e0) < 1e-9:
+            over.append(0.0)
+            continue
+        past = -np.sign(e0) * e[:, i]
+        over.append(float(max(0.0, past.max()) / abs(e0)))
+    ranges = result.segment_lines
+    return ErrorStats(
+        initial_position_m=float(np.linalg.norm(p_d - X0[:3, 3])),
+        initial_angle_deg=math.degrees(rotation_angle(X0[:3, :3].T @ R_d)),
+        initial_norm=float(norm[0]),
+        converged_time=converged,
+        segment1_end=ranges[0][1] * DT,
+        grasp_time=(ranges[2][0] + 1) * DT,
+        overshoot=tuple(over),
+        max_after_convergence=float(norm[conv_line:].max()) if conv_line < len(norm) else float("nan"),
+    )
+
+
+def error_plot(result: Result, title: str = "") -> Figure:
+    """X_err against time: angular and linear components, segment 1's end and the gripper events."""
+    t = result.times
+    e = result.xerr
+    fig = Figure(figsize=(9.0, 8.0))
+    axes = fig.subplots(3, 1, sharex=True, gridspec_kw={"height_ratios": [3, 3, 2]})
+    for ax, sl, unit in ((axes[0], slice(0, 3), "rad"), (axes[1], slice(3, 6), "m")):
+        for i in range(sl.start, sl.stop):
+            ax.plot(t, e[:, i], label=COMPONENTS[i], linewidth=1.4)
+        ax.axhline(0.0, color="0.5", linewidth=0.6)
+        ax.set_ylabel(f"{'angular' if unit == 'rad' else 'linear'} error [{unit}]")
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="lower right", ncol=3, fontsize=9)
+    norm = np.linalg.norm(e, axis=1)
+    axes[2].semilogy(t, np.maximum(norm, 1e-12), color="k", linewidth=1.2, label="|X_err|")
+    axes[2].axhline(CONVERGED, color="0.4", linestyle="-.", linewidth=0.9, label=f"{CONVERGED:g}")
+    axes[2].set_ylim(max(1e-9, norm.min() / 3), norm.max() * 3)
+    axes[2].set_ylabel("|X_err|")
+    axes[2].grid(True, which="both", alpha=0.25)
+    axes[2].legend(loc="upper right", fontsize=9)
+    ranges = result.segment_lines
+    marks = [
+        (ranges[0][1] * DT, "end of segment 1", "0.35", ":"),
+        ((ranges[2][0] + 1) * DT, "gripper closes", "tab:green", "--"),
+        ((ranges[6][0] + 1) * DT, "gripper opens", "tab:red", "--"),
+    ]
+    for ax in axes:
+        for x, _, color, style in marks:
+            ax.axvline(x, color=color, linestyle=style, linewidth=1.0)
+    for x, label, color, _ in marks:
+        axes[0].annotate(label, (x, 0.98), xycoords=("data", "axes fraction"), rotation=90, va="top",
+                         ha="left", fontsize=8, color=color,
+                         bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.8})
+    axes[2].set_xlabel("time [s]")
+    fig.suptitle(title or "End-effector error X_err")
+    fig.tight_layout()
+    return fig
+
+
+def _figure_bytes(fig: Figure, fmt: str) -> bytes:
+    buf = io.BytesIO()
+    # No creation date in the metadata: the same run gives the same file.
+    meta = {"CreationDate": None} if fmt == "pdf" else {}
+    fig.savefig(buf, format=fmt, dpi=80, metadata={**meta, "Creator": f"youbot-capstone {__version__}"})
+    return buf.getvalue()
+
+
+def _fmt_vec(v: npt.ArrayLike, digits: int = 4) -> str:
+    return "(" + ", ".join(f"{x:.{digits}f}" for x in np.asarray(v, dtype=float)) + ")"
+
+
+def _gain_text(K: np.ndarray) -> str:
+    d = np.diag(K)
+    if np.array_equal(K, np.diag(d)):
+        if np.all(d == d[0]):
+            return f"{d[0]:g}·I" if d[0] else "0"
+        return "diag" + _fmt_vec(d, 3)
+    return "full 6×6 " + np.array2string(K, precision=3)
+
+
+def controller_name(result: Result) -> str:
+    """'feedforward + PI' etc. from the gains."""
+    kp, ki = bool(result.task.Kp.any()), bool(result.task.Ki.any())
+    fb = {(False, False): " only", (True, False): " + P", (False, True): " + I", (True, True): " + PI"}[(kp, ki)]
+    return "feedforward" + fb
+
+
+def log_text(result: Result, verdict: Verdict, command: str) -> str:
+    """log.txt: how the program was called, with what, what it did (no timings: reproducible)."""
+    task, plan = result.task, result.plan
+    st = error_stats(result)
+    lines = [
+        f"$ {command}",
+        f"youbot-capstone {__version__}",
+        f"task file: {task.source}",
+        "",
+        "--- task file ---",
+        task.text.rstrip() if task.text.strip() else "(empty: every key at its default)",
+        "--- end of task file ---",
+        "",
+        f"cube initial (x, y, θ): {_fmt_vec(task.cube_initial)}   goal: {_fmt_vec(task.cube_goal)}",
+        f"robot initial: {_fmt_vec(task.robot_initial)}",
+        f"controller: {controller_name(result)}, Kp = {_gain_text(task.Kp)}, Ki = {_gain_text(task.Ki)}, "
+        f"k = {task.k}",
+        f"weights: wheels {task.wheel_weight:g}, joints {task.joint_weight:g}; posture gain "
+        f"{task.posture_gain:g} 1/s; singular-value tolerance {task.sv_tolerance:g}",
+        "joint limits: "
+        + ("off" if task.joint_limits is None else ", ".join(
+            f"J{j + 1} [{lo:g}, {hi:g}]" for j, (lo, hi) in enumerate(zip(task.joint_limits.lower,
+                                                                           task.joint_limits.upper)))),
+        f"speed limits: wheels {task.max_wheel_speed:g} rad/s, joints {task.max_joint_speed:g} rad/s",
+        f"initial error: {st.initial_position_m:.4f} m, {st.initial_angle_deg:.2f}°, |X_err| = "
+        f"{st.initial_norm:.4f}",
+        f"symmetric grasp chosen: pick Rz({plan.pick_symmetry}·90°), place Rz({plan.place_symmetry}·90°)",
+        f"segment 1 lengthened to at least {plan.settle:.2f} s for the feedback to settle"
+        if plan.settle > 0 else "segment 1: no settling time needed",
+        "reference segments:",
+    ]
+    start = 0
+    for i, seg in enumerate(plan.segments, 1):
+        lines.append(f"  {i}. {seg.name:22s} {seg.steps * DT:6.2f} s  (lines {start}-{start + seg.steps})")
+        start += seg.steps
+    lines += [
+        "",
+        "Generating animation csv file.",
+        f"  {len(result.configs)} lines, {len(result.reference) - 1} control steps of {DT / task.k:g} s; "
+        f"joint-limit zeroing in {result.limited_steps} steps, speed scaling in {result.scaled_steps}",
+        "Writing error plot data.",
+        f"  |X_err| < {CONVERGED:g} from t = "
+        + (f"{st.converged_time:.2f} s" if st.converged_time is not None else "never")
+        + f" (segment 1 ends at {st.segment1_end:.2f} s, the gripper closes at {st.grasp_time:.2f} s)",
+        verdict.summary(),
+        "Done.",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def readme_text(result: Result, verdict: Verdict, folder: str) -> str:
+    """README.txt of a results folder: controller, gains, cube poses, initial error, what it shows."""
+    task = result.task
+    st = error_stats(result)
+    worst = max(range(6), key=lambda i: st.overshoot[i])
+    conv = (f"|X_err| stays below {CONVERGED:g} from t = {st.converged_time:.2f} s"
+            if st.converged_time is not None else f"|X_err| never settles below {CONVERGED:g}")
+    lines = [
+        f"{folder} — youbot-capstone {__version__}",
+        "",
+        *([task.description.strip(), ""] if task.description.strip() else []),
+        f"Controller: {controller_name(result)} (task-space, Eq. 13.37), Kp = {_gain_text(task.Kp)}, "
+        f"Ki = {_gain_text(task.Ki)}",
+        f"Cube initial (x, y, θ) = {_fmt_vec(task.cube_initial, 3)} (m, m, rad)",
+        f"Cube goal    (x, y, θ) = {_fmt_vec(task.cube_goal, 3)}",
+        f"Robot initial configuration: {_fmt_vec(task.robot_initial, 3)}",
+        f"Initial end-effector error from Tse_initial: {st.initial_position_m:.3f} m and "
+        f"{st.initial_angle_deg:.1f}° (|X_err| = {st.initial_norm:.3f})",
+        "",
+        "What the run shows:",
+        f"  {conv}; segment 1 ends at {st.segment1_end:.2f} s and the gripper closes at "
+        f"{st.grasp_time:.2f} s.",
+        f"  Largest overshoot past zero: {100 * st.overshoot[worst]:.1f} % of the initial value "
+        f"({COMPONENTS[worst]}); per component: "
+        + ", ".join(f"{c} {100 * o:.1f} %" for c, o in zip(COMPONENTS, st.overshoot)) + ".",
+        f"  Kinematic check: {'right' if verdict.ok else 'WRONG'} — "
+        + (f"grasp {verdict.figures['grasp_horizontal_mm']:.1f} mm / {verdict.figures['grasp_vertical_mm']:.1f} mm "
+           f"from the grasp pose, release {verdict.figures['release_position_mm']:.1f} mm and "
+           f"{verdict.figures['release_yaw_deg']:.1f}° from the goal."
+           if verdict.ok else "; ".join(verdict.problems)),
+        f"  Joint limits {'on' if task.joint_limits is not None else 'off'}; speeds at most "
+        f"{verdict.figures.get('max_wheel_speed', 0):.1f} rad/s (wheels), "
+        f"{verdict.figures.get('max_joint_speed', 0):.2f} rad/s (joints).",
+        "",
+        "Files (all written by the program from task.toml):",
+        f"  youbot.csv  CoppeliaSim Scene 6 CSV, {len(result.configs)} lines, 0.01 s apart",
+        "  Xerr.csv    X_err (ωx, ωy, ωz, vx, vy, vz) for each CSV line",
+        "  Xerr.pdf    plot of the six components of X_err against time (Xerr.png: the same)",
+        "  log.txt     the program called with this input, and what it did",
+        "  youbot.mp4  the CSV played in the MuJoCo stand-in for Scene 6, rendered by",
+        f"              youbot-capstone replay {folder} --video {folder}/youbot.mp4",
+        "",
+        f"Reproduce: youbot-capstone run {folder}",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def render_outputs(result: Result, verdict: Verdict, *, command: str, folder: str) -> dict[str, bytes]:
+    """All output files of a run, by name, as bytes (nothing is written yet)."""
+    title = f"{folder}: {controller_name(result)}, Kp = {_gain_text(result.task.Kp)}, Ki = {_gain_text(result.task.Ki)}"
+    fig = error_plot(result, title)
+    return {
+        CSV_NAME: csv_text(result.configs).encode(),
+        XERR_NAME: xerr_text(result.xerr).encode(),
+        PLOT_NAME: _figure_bytes(fig, "pdf"),
+        PNG_NAME: _figure_bytes(fig, "png"),
+        LOG_NAME: log_text(result, verdict, command).encode(),
+        README_NAME: readme_text(result, verdict, folder).encode(),
+    }
+
+
+def _stage(folder: Path, name: str, data: bytes) -> str:
+    """Write ``data`` to a new temporary file in ``folder`` (mode as for a normal file); its path."""
+    fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; outputs are ordinary files
+    except BaseException:
+        os.unlink(tmp)
+        raise
+    return tmp
+
+
+def atomic_write(path: str | os.PathLike[str], data: bytes) -> None:
+    """Write ``data`` to ``path`` via a temporary file in the same folder and an atomic rename."""
+    write_files(Path(path).parent, {Path(path).name: data})
+
+
+def write_files(out_dir: str | os.PathLike[str], files: Mapping[str, bytes]) -> list[Path]:
+    """Write several files atomically: all temporaries first, then all renames.
+
+    If anything fails before the renames (disk full, Ctrl-C), no existing file has changed.
+    """
+    out = Path(out_dir)
+    staged: list[tuple[str, Path]] = []
+    try:
+        for name, data in files.items():
+            staged.append((_stage(out, name, data), out / name))
+        written = []
+        for tmp, final in staged:
+            os.replace(tmp, final)
+            written.append(final)
+        return written
+    finally:
+        for tmp, _ in staged:
+            if os.path.exists(tmp):
+                os.unlink(tmp)

@@ -1,0 +1,431 @@
+"""The task file: a TOML schema with defaults (the capstone's default task) and strict validation.
+
+Every key is optional.  Every error a user can make raises ``TaskError`` whose message starts with
+the dotted name of the field (``controller.Kp: must be >= 0``); the CLI prints it as one line and
+exits 2.  See README.md "Task files" for the full key list; ``TASK_KEYS`` below is the authority.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import tomllib
+from numpy.typing import NDArray
+
+from .feedback_control import SV_TOLERANCE
+from .trajectory_generator import MAX_ANGULAR_SPEED, MAX_LINEAR_SPEED
+from .youbot import (
+    DEFAULT_JOINT_LIMITS,
+    GRIPPER_LINES,
+    MAX_JOINT_SPEED,
+    MAX_WHEEL_SPEED,
+    JointLimits,
+    end_effector_pose,
+)
+
+__all__ = ["Task", "TaskError", "load_task", "parse_task", "task_path", "dumps_toml", "TASK_KEYS"]
+
+TASK_FILE = "task.toml"
+
+#: The course's initial reference configuration of {e}.
+COURSE_TSE_INITIAL = [[0.0, 0.0, 1.0, 0.0], [0.0, 1.0, 0.0, 0.0], [-1.0, 0.0, 0.0, 0.5], [0.0, 0.0, 0.0, 1.0]]
+
+#: Default actual start: {e} 0.33 m and 56° from COURSE_TSE_INITIAL, every joint inside its limits.
+DEFAULT_ROBOT_INITIAL = [0.5, -0.2, 0.1, 0.0, -0.3, -0.6, -1.3, 0.2, 0.0, 0.0, 0.0, 0.0, 0.0]
+
+#: Every key the task file may contain, with its default.  Sections are TOML tables.
+TASK_KEYS: dict[str, dict[str, Any]] = {
+    "": {"description": ""},
+    "cube": {"initial": [1.0, 0.0, 0.0], "goal": [0.0, -1.0, -math.pi / 2]},
+    "robot": {"initial": DEFAULT_ROBOT_INITIAL},
+    "trajectory": {
+        "Tse_initial": COURSE_TSE_INITIAL,
+        "k": 1,
+        "max_linear_speed": MAX_LINEAR_SPEED,
+        "max_angular_speed": MAX_ANGULAR_SPEED,
+        "method": "cartesian",
+        "time_scaling": 5,
+        "gripper_lines": GRIPPER_LINES,
+        "standoff_height": 0.10,
+        "grasp_pitch": math.radians(165.0),
+        "grasp_height": 0.0,
+        "symmetric_grasps": True,
+        "settle": "auto",
+    },
+    "controller": {
+        "Kp": 1.5,
+        "Ki": 0.0,
+        "sv_tolerance": SV_TOLERANCE,
+        "wheel_weight": 1.0,
+        "joint_weight": 100.0,
+        "posture_gain": 3.0,
+        "base_still": False,
+    },
+    "limits": {
+        "joint_limits": True,
+        **{
+            f"J{j + 1}": [float(DEFAULT_JOINT_LIMITS.lower[j]), float(DEFAULT_JOINT_LIMITS.upper[j])]
+            for j in range(5)
+        },
+        "max_wheel_speed": MAX_WHEEL_SPEED,
+        "max_joint_speed": MAX_JOINT_SPEED,
+    },
+}
+
+
+class TaskError(ValueError):
+    """A problem with the task a user can fix; ``str()`` is one line starting with the field name."""
+
+    def __init__(self, field_name: str, problem: str) -> None:
+        self.field = field_name
+        self.problem = problem
+        super().__init__(f"{field_name}: {problem}" if field_name else problem)
+
+
+@dataclass(frozen=True)
+class Task:
+    """A validated task: everything ``simulate`` needs.  Build it with ``load_task``/``parse_task``."""
+
+    cube_initial: NDArray[np.float64]  #: (x, y, θ) [m, m, rad]
+    cube_goal: NDArray[np.float64]  #: (x, y, θ)
+    robot_initial: NDArray[np.float64]  #: 13-vector (φ, x, y, J1..J5, W1..W4, gripper)
+    Tse_initial: NDArray[np.float64]  #: (4, 4) first reference pose
+    k: int = 1
+    max_linear_speed: float = MAX_LINEAR_SPEED
+    max_angular_speed: float = MAX_ANGULAR_SPEED
+    method: str = "cartesian"
+    time_scaling: int = 5
+    gripper_lines: int = GRIPPER_LINES
+    standoff_height: float = 0.10
+    grasp_pitch: float = math.radians(165.0)
+    grasp_height: float = 0.0
+    symmetric_grasps: bool = True
+    settle: float | None = None  #: None = automatic; else minimum segment-1 duration [s]
+    Kp: NDArray[np.float64] = field(default_factory=lambda: 1.5 * np.eye(6))
+    Ki: NDArray[np.float64] = field(default_factory=lambda: np.zeros((6, 6)))
+    sv_tolerance: float = SV_TOLERANCE
+    wheel_weight: float = 1.0
+    joint_weight: float = 100.0
+    posture_gain: float = 3.0
+    base_still: bool = False
+    joint_limits: JointLimits | None = DEFAULT_JOINT_LIMITS
+    max_wheel_speed: float = MAX_WHEEL_SPEED
+    max_joint_speed: float = MAX_JOINT_SPEED
+    description: str = ""
+    source: str = "<defaults>"  #: where the task came from (a path, or "<defaults>")
+    text: str = ""  #: the task file's text, for the log
+
+    @property
+    def max_speeds(self) -> NDArray[np.float64]:
+        """The 9 speed limits (4 wheels, 5 joints) [rad/s]."""
+        return np.array([self.max_wheel_speed] * 4 + [self.max_joint_speed] * 5)
+
+    def with_changes(self, **changes: Any) -> Task:
+        """A copy with some fields replaced (no re-validation: for programmatic use)."""
+        return replace(self, **changes)
+
+
+# --- validation helpers ------------------------------------------------------------------------
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _number(v: Any, name: str, *, lo: float | None = None, hi: float | None = None,
+            lo_open: bool = False) -> float:
+    if not _is_number(v):
+        raise TaskError(name, f"must be a number, not {_describe(v)}")
+    x = float(v)
+    if not math.isfinite(x):
+        raise TaskError(name, "must be finite (no nan or inf)")
+    if lo is not None and (x < lo or (lo_open and x == lo)):
+        raise TaskError(name, f"must be {'>' if lo_open else '>='} {lo:g}")
+    if hi is not None and x > hi:
+        raise TaskError(name, f"must be <= {hi:g}")
+    return x
+
+
+def _vector(v: Any, name: str, lengths: tuple[int, ...]) -> NDArray[np.float64]:
+    if not isinstance(v, list):
+        raise TaskError(name, f"must be a list of {_lengths(lengths)} numbers, not {_describe(v)}")
+    if len(v) not in lengths:
+        raise TaskError(name, f"must have {_lengths(lengths)} values, got {len(v)}")
+    return np.array([_number(x, f"{name}[{i}]") for i, x in enumerate(v)])
+
+
+def _lengths(lengths: tuple[int, ...]) -> str:
+    return " or ".join(str(n) for n in lengths)
+
+
+def _describe(v: Any) -> str:
+    if isinstance(v, bool):
+        return f"the boolean {str(v).lower()}"
+    if isinstance(v, str):
+        return f"the string {v!r}"
+    if isinstance(v, list):
+        return f"a list of {len(v)}"
+    if isinstance(v, dict):
+        return "a table"
+    return repr(v)
+
+
+def _gain(v: Any, name: str) -> NDArray[np.float64]:
+    if _is_number(v):
+        K = _number(v, name, lo=0.0) * np.eye(6)
+    elif isinstance(v, list) and v and all(isinstance(row, list) for row in v):
+        if len(v) != 6 or any(len(row) != 6 for row in v):
+            raise TaskError(name, "a gain matrix must be 6x6")
+        K = np.array([[_number(x, f"{name}[{i}][{j}]") for j, x in enumerate(row)]
+                      for i, row in enumerate(v)])
+        if not np.allclose(K, K.T, atol=1e-12):
+            raise TaskError(name, "a gain matrix must be symmetric")
+        if np.linalg.eigvalsh(K).min() < -1e-12:
+            raise TaskError(name, "must be >= 0 (positive semidefinite)")
+    else:
+        K = np.diag(_vector(v, name, (6,)))
+    if np.any(np.diag(K) < 0):
+        raise TaskError(name, "must be >= 0")
+    return K
+
+
+def _rigid_transform(v: Any, name: str) -> NDArray[np.float64]:
+    if not (isinstance(v, list) and len(v) == 4 and all(isinstance(r, list) and len(r) == 4 for r in v)):
+        raise TaskError(name, "must be a 4x4 matrix (a list of 4 rows of 4 numbers)")
+    T = np.array([[_number(x, f"{name}[{i}][{j}]") for j, x in enumerate(row)] for i, row in enumerate(v)])
+    if np.abs(T[3] - [0.0, 0.0, 0.0, 1.0]).max() > 1e-9:
+        raise TaskError(name, "the last row of a rigid transform must be [0, 0, 0, 1]")
+    R = T[:3, :3]
+    # 1e-4 admits rotations typed with 4-5 significant digits (0.7071); they are projected onto SO(3).
+    if np.abs(R.T @ R - np.eye(3)).max() > 1e-4:
+        raise TaskError(name, "the rotation part is not orthonormal (RᵀR ≠ I)")
+    if np.linalg.det(R) < 0:
+        raise TaskError(name, "the rotation part is a reflection (det R = -1)")
+    U, _, Vt = np.linalg.svd(R)
+    T[:3, :3] = U @ Vt
+    return T
+
+
+def _bool(v: Any, name: str) -> bool:
+    if not isinstance(v, bool):
+        raise TaskError(name, f"must be true or false, not {_describe(v)}")
+    return v
+
+
+def _int(v: Any, name: str, *, lo: int, hi: int) -> int:
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise TaskError(name, f"must be an integer, not {_describe(v)}")
+    if not lo <= v <= hi:
+        raise TaskError(name, f"must be an integer from {lo} to {hi}")
+    return v
+
+
+def _choice(v: Any, name: str, choices: tuple[Any, ...]) -> Any:
+    if v not in choices or isinstance(v, bool):
+        raise TaskError(name, f"must be one of {', '.join(repr(c) for c in choices)}")
+    return v
+
+
+def _check_keys(data: dict[str, Any]) -> None:
+    """Unknown sections and keys are errors (a typo must not silently fall back to a default)."""
+    sections = [s for s in TASK_KEYS if s]
+    for key, value in data.items():
+        if key in TASK_KEYS[""]:
+            continue
+        if key not in sections:
+            raise TaskError(key, f"unknown key (known: description, [{'], ['.join(sections)}])")
+        if not isinstance(value, dict):
+            raise TaskError(key, f"must be a table: write [{key}] above its keys")
+        for sub in value:
+            if sub not in TASK_KEYS[key]:
+                known = ", ".join(TASK_KEYS[key])
+                raise TaskError(f"{key}.{sub}", f"unknown key (known in [{key}]: {known})")
+
+
+# --- parsing -----------------------------------------------------------------------------------
+
+
+def task_path(path: str | Path) -> Path:
+    """The task.toml a TASK argument names: the file itself, or ``task.toml`` in a folder."""
+    p = Path(path)
+    return p / TASK_FILE if p.is_dir() else p
+
+
+def load_task(path: str | Path) -> Task:
+    """Read and validate a task file (a ``task.toml`` or a folder holding one).
+
+    Example Input: ``load_task("results/best")``
+    Output: a ``Task`` with the folder's cube poses, robot start and gains.
+    """
+    p = task_path(path)
+    if not p.exists():
+        raise TaskError("task", f"no task file at {p}")
+    try:
+        text = p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise TaskError("task", f"cannot read {p}: {exc}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise TaskError("task", f"TOML syntax error in {p}: {exc}") from None
+    return parse_task(data, source=str(p), text=text)
+
+
+def parse_task(data: dict[str, Any], *, source: str = "<dict>", text: str = "") -> Task:
+    """Validate a task given as a dict (the parsed TOML) and fill in the defaults."""
+    _check_keys(data)
+
+    def get(section: str, key: str) -> Any:
+        return data.get(section, {}).get(key, TASK_KEYS[section][key])
+
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        raise TaskError("description", "must be a string")
+
+    cube_initial = _vector(get("cube", "initial"), "cube.initial", (3,))
+    cube_goal = _vector(get("cube", "goal"), "cube.goal", (3,))
+
+    robot = _vector(get("robot", "initial"), "robot.initial", (12, 13))
+    if len(robot) == 12:
+        robot = np.append(robot, 0.0)
+    if robot[12] not in (0.0, 1.0):
+        raise TaskError("robot.initial[12]", "the gripper state must be 0 (open) or 1 (closed)")
+
+    Tse_initial = _rigid_transform(get("trajectory", "Tse_initial"), "trajectory.Tse_initial")
+    k = _int(get("trajectory", "k"), "trajectory.k", lo=1, hi=100)
+    v_max = _number(get("trajectory", "max_linear_speed"), "trajectory.max_linear_speed", lo=0.0, lo_open=True)
+    w_max = _number(get("trajectory", "max_angular_speed"), "trajectory.max_angular_speed", lo=0.0, lo_open=True)
+    method = _choice(get("trajectory", "method"), "trajectory.method", ("cartesian", "screw"))
+    scaling = _choice(get("trajectory", "time_scaling"), "trajectory.time_scaling", (3, 5))
+    gripper_lines = _int(get("trajectory", "gripper_lines"), "trajectory.gripper_lines", lo=63, hi=1000)
+    standoff = _number(get("trajectory", "standoff_height"), "trajectory.standoff_height", lo=0.03, hi=0.5)
+    pitch = _number(get("trajectory", "grasp_pitch"), "trajectory.grasp_pitch", lo=math.pi / 2, hi=math.pi)
+    grasp_height = _number(get("trajectory", "grasp_height"), "trajectory.grasp_height", lo=-0.015, hi=0.015)
+    symmetric = _bool(get("trajectory", "symmetric_grasps"), "trajectory.symmetric_grasps")
+    settle_raw = get("trajectory", "settle")
+    if settle_raw == "auto":
+        settle = None
+    elif _is_number(settle_raw):
+        settle = _number(settle_raw, "trajectory.settle", lo=0.0, hi=600.0)
+    else:
+        raise TaskError("trajectory.settle", 'must be "auto" or a duration in seconds')
+
+    Kp = _gain(get("controller", "Kp"), "controller.Kp")
+    Ki = _gain(get("controller", "Ki"), "controller.Ki")
+    tol = _number(get("controller", "sv_tolerance"), "controller.sv_tolerance", lo=0.0, hi=0.1)
+    wheel_w = _number(get("controller", "wheel_weight"), "controller.wheel_weight", lo=0.0, lo_open=True)
+    joint_w = _number(get("controller", "joint_weight"), "controller.joint_weight", lo=0.0, lo_open=True)
+    posture = _number(get("controller", "posture_gain"), "controller.posture_gain", lo=0.0, hi=50.0)
+    base_still = _bool(get("controller", "base_still"), "controller.base_still")
+
+    limits_on = _bool(get("limits", "joint_limits"), "limits.joint_limits")
+    lower, upper = np.empty(5), np.empty(5)
+    for j in range(5):
+        name = f"limits.J{j + 1}"
+        lo_hi = _vector(get("limits", f"J{j + 1}"), name, (2,))
+        if lo_hi[0] >= lo_hi[1]:
+            raise TaskError(name, "needs [lower, upper] with lower < upper")
+        lower[j], upper[j] = lo_hi
+    max_wheel = _number(get("limits", "max_wheel_speed"), "limits.max_wheel_speed", lo=0.0, lo_open=True)
+    max_joint = _number(get("limits", "max_joint_speed"), "limits.max_joint_speed", lo=0.0, lo_open=True)
+
+    task = Task(
+        cube_initial=cube_initial,
+        cube_goal=cube_goal,
+        robot_initial=robot,
+        Tse_initial=Tse_initial,
+        k=k,
+        max_linear_speed=v_max,
+        max_angular_speed=w_max,
+        method=method,
+        time_scaling=scaling,
+        gripper_lines=gripper_lines,
+        standoff_height=standoff,
+        grasp_pitch=pitch,
+        grasp_height=grasp_height,
+        symmetric_grasps=symmetric,
+        settle=settle,
+        Kp=Kp,
+        Ki=Ki,
+        sv_tolerance=tol,
+        wheel_weight=wheel_w,
+        joint_weight=joint_w,
+        posture_gain=posture,
+        base_still=base_still,
+        joint_limits=JointLimits(lower, upper) if limits_on else None,
+        max_wheel_speed=max_wheel,
+        max_joint_speed=max_joint,
+        description=description,
+        source=source,
+        text=text,
+    )
+    check_feasible(task)
+    return task
+
+
+#: {e} may not start below this height [m]: the fingers reach 3.5 cm behind {e} and the gripper
+#: body more, so an {e} under 2 cm would put the gripper into the floor.
+MIN_E_HEIGHT = 0.02
+
+
+def check_feasible(task: Task) -> None:
+    """Refuse tasks that cannot be done, with the reason (``TaskError``)."""
+    if task.Tse_initial[2, 3] < MIN_E_HEIGHT:
+        raise TaskError(
+            "trajectory.Tse_initial",
+            f"{{e}} would start {task.Tse_initial[2, 3]:.3f} m high: below the floor clearance "
+            f"of {MIN_E_HEIGHT} m",
+        )
+    start = end_effector_pose(task.robot_initial)
+    if start[2, 3] < MIN_E_HEIGHT:
+        raise TaskError("robot.initial", f"the arm puts {{e}} {start[2, 3]:.3f} m high: into the floor")
+    if task.joint_limits is not None:
+        th = task.robot_initial[3:8]
+        for j in range(5):
+            lo, hi = task.joint_limits.lower[j], task.joint_limits.upper[j]
+            if not lo <= th[j] <= hi:
+                raise TaskError(
+                    f"robot.initial[{j + 3}]",
+                    f"J{j + 1} = {th[j]:.4g} is outside its joint limits [{lo:.4g}, {hi:.4g}] "
+                    f"(set [limits] J{j + 1} or limits.joint_limits = false)",
+                )
+
+
+def default_task() -> Task:
+    """The capstone's default task (all keys at their defaults)."""
+    return parse_task({}, source="<defaults>")
+
+
+# --- writing -----------------------------------------------------------------------------------
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    if isinstance(v, (float, np.floating)):
+        return repr(float(v))
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
+    if isinstance(v, np.ndarray):
+        v = v.tolist()
+    if isinstance(v, (list, tuple)):
+        if v and isinstance(v[0], (list, tuple, np.ndarray)):
+            return "[\n" + "".join(f"    {_toml_value(row)},\n" for row in v) + "]"
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+
+def dumps_toml(data: dict[str, Any]) -> str:
+    """A small TOML writer for task dicts (top-level scalars, then one table per section)."""
+    out = [f"{k} = {_toml_value(v)}" for k, v in data.items() if not isinstance(v, dict)]
+    for section, table in data.items():
+        if isinstance(table, dict):
+            out.append(f"\n[{section}]")
+            out.extend(f"{k} = {_toml_value(v)}" for k, v in table.items())
+    return "\n".join(out).lstrip("\n") + "\n"
