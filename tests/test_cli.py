@@ -171,10 +171,10 @@ def test_check_command(tmp_path, capsys):
 @pytest.mark.parametrize(
     "content, message",
     [
-        ("1,2,3\n", "has 3 values"),
+        ("1,2,3\n", "expected 13 comma-separated values, got 3"),
         ("0,0,0,0,0,0,0,0,0,0,0,0,x\n" * 3, "not a number"),
-        ("0,0,0,0,0,0,0,0,0,0,0,nan,0\n" * 3, "nan or inf"),
-        ("0,0,0,0,0,0,0,0,0,0,0,0,0.5\n" * 3, "not 0 or 1"),
+        ("0,0,0,0,0,0,0,0,0,0,0,nan,0\n" * 3, "is not a finite number"),
+        ("0,0,0,0,0,0,0,0,0,0,0,0,0.5\n" * 3, "must be 0 or 1, got 0.5"),
     ],
 )
 def test_check_bad_csv(tmp_path, capsys, content, message):

@@ -5,6 +5,7 @@ A CSV is *right* for a task when (issue "core" §6, README "What makes a CSV rig
 * it starts at the task's robot configuration and every line's chassis motion is the odometry of that
   line's wheel-angle change;
 * wheel and joint speeds stay within the task's limits, and joints within their limits (if on);
+* no line puts the arm into the chassis or into itself (the capsule model of ``collision.py``);
 * the gripper closes once with {e} at the cube's grasp pose — within 1 cm horizontally and 1.5 cm
   vertically, the closing axis y_e within 10° of a pair of cube faces, the approach axis z_e within
   10° of the planned pitch — and {e} stays within 5 mm for the 63-line hold;
@@ -25,6 +26,7 @@ import numpy as np
 import numpy.typing as npt
 from numpy.typing import NDArray
 
+from .collision import min_clearance
 from .lie import rotation_angle, se3_inv
 from .next_state import odometry_many
 from .planning import cube_pose
@@ -87,7 +89,8 @@ class Verdict:
         lines.append(
             f"  speeds: wheels ≤ {f.get('max_wheel_speed', 0):.2f} rad/s, joints ≤ "
             f"{f.get('max_joint_speed', 0):.2f} rad/s; odometry error {f.get('odometry_error', 0):.1e}; "
-            f"joint-limit excess {f.get('joint_limit_excess_rad', 0):.1e} rad"
+            f"joint-limit excess {f.get('joint_limit_excess_rad', 0):.1e} rad; self-clearance "
+            f"{f.get('self_clearance_mm', 0):.0f} mm"
         )
         lines.extend(f"  problem: {p}" for p in self.problems)
         return "\n".join(lines)
@@ -139,6 +142,10 @@ def check_csv(task: Task, configs: npt.ArrayLike) -> Verdict:
         if excess > _LIMIT_SLACK:
             problems.append(f"a joint leaves its limits by {excess:.3e} rad")
     fig["joint_limit_excess_rad"] = excess
+    clear = min_clearance(C[:, 3:8])
+    fig["self_clearance_mm"] = 1000 * float(clear.min())
+    if clear.min() < 0.0:
+        problems.append(f"the arm meets the chassis or itself (capsule model) at line {int(np.argmin(clear))}")
     if not np.all(np.isin(C[:, 12], (0.0, 1.0))):
         problems.append("gripper values other than 0 and 1")
         return Verdict(False, problems, fig)

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 from matplotlib.figure import Figure
+from numpy.typing import NDArray
 
 from . import __version__
 from .check import Verdict
@@ -55,40 +56,68 @@ CONVERGED = 1e-3
 COMPONENTS = ("ωx", "ωy", "ωz", "vx", "vy", "vz")
 
 
+MIN_CSV_LINES = 2  # a CSV needs at least one 0.01 s interval
+
+
 class CSVError(ValueError):
-    """A CSV that is not a valid Scene 6 file; ``str()`` is one line naming the problem."""
+    """A CSV that is not a valid Scene 6 file; ``str()`` is one line naming the file, line and problem."""
 
 
-def read_csv(path: str | os.PathLike[str], *, min_lines: int = 2) -> np.ndarray:
-    """Read and validate a 13-column Scene 6 CSV: numbers only, finite, gripper 0 or 1.
+def read_csv(path: str | Path) -> NDArray[np.float64]:
+    """Read and validate a Scene-6 CSV: 13 numbers a line, gripper 0 or 1, at least 2 lines.
 
-    Raises ``CSVError`` with a one-line message (the line number where it helps).
+    Blank lines are skipped; values may have spaces around the commas.
+
+    Parameters
+    ----------
+    path : str or Path
+        The CSV file.
+
+    Returns
+    -------
+    ndarray, shape (N, 13)
+        The rows ``(φ, x, y, J1..J5, W1..W4, gripper)``.
+
+    Raises
+    ------
+    CSVError
+        With a one-line message naming the file, the line and the problem.
+
+    Example Input: ``read_csv("results/best/youbot.csv")``
+    Output: an array of shape (2290, 13)
     """
     p = Path(path)
+    if not p.exists():
+        raise CSVError(f"{p}: no such CSV file")
     if not p.is_file():
-        raise CSVError(f"csv: no file at {p}")
+        raise CSVError(f"{p}: not a file")
     try:
         text = p.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
-        raise CSVError(f"csv: cannot read {p}: {exc}") from None
-    rows = []
-    for n, line in enumerate(text.splitlines(), 1):
+        raise CSVError(f"{p}: cannot read: {exc}") from None
+    rows: list[list[float]] = []
+    for number, line in enumerate(text.splitlines(), start=1):
         if not line.strip():
             continue
         cells = line.split(",")
         if len(cells) != 13:
-            raise CSVError(f"csv: line {n} has {len(cells)} values, a Scene 6 line has 13")
-        try:
-            row = [float(c) for c in cells]
-        except ValueError:
-            raise CSVError(f"csv: line {n} has a value that is not a number") from None
-        if not all(math.isfinite(v) for v in row):
-            raise CSVError(f"csv: line {n} has nan or inf")
+            raise CSVError(f"{p} line {number}: expected 13 comma-separated values, got {len(cells)}")
+        row = []
+        for col, cell in enumerate(cells, start=1):
+            try:
+                value = float(cell)
+            except ValueError:
+                raise CSVError(f"{p} line {number} column {col}: {cell.strip()!r} is not a number") from None
+            if not math.isfinite(value):
+                raise CSVError(f"{p} line {number} column {col}: {cell.strip()} is not a finite number")
+            row.append(value)
         if row[12] not in (0.0, 1.0):
-            raise CSVError(f"csv: line {n}: the gripper state is {cells[12].strip()}, not 0 or 1")
+            raise CSVError(
+                f"{p} line {number}: the gripper state (column 13) must be 0 or 1, got {cells[12].strip()}"
+            )
         rows.append(row)
-    if len(rows) < min_lines:
-        raise CSVError(f"csv: {p} has {len(rows)} lines, at least {min_lines} are needed")
+    if len(rows) < MIN_CSV_LINES:
+        raise CSVError(f"{p}: needs at least {MIN_CSV_LINES} lines (one per 0.01 s), got {len(rows)}")
     return np.array(rows)
 
 

@@ -84,7 +84,6 @@ class SweepOutcome:
 def run_one(args: tuple[int, int, bool]) -> SweepOutcome:
     """Generate, run and check one task (top-level so worker processes can call it)."""
     from .check import check_csv
-    from .outputs import csv_text
     from .simulation import simulate
 
     seed, index, physics = args
@@ -94,7 +93,7 @@ def run_one(args: tuple[int, int, bool]) -> SweepOutcome:
     try:
         task = parse_task(data, source=f"sweep:{seed}:{index}", text=toml)
         result = simulate(task)
-        configs = np.loadtxt(csv_text(result.configs).splitlines(), delimiter=",")
+        configs = np.round(result.configs, 8)  # the values the CSV's 8 decimals hold
         verdict = check_csv(task, configs)
         problems, figures = list(verdict.problems), dict(verdict.figures)
         figures["lines"] = len(configs)
@@ -128,6 +127,7 @@ _WORST = [
     ("max_joint_speed", "joint speed", "rad/s", abs),
     ("joint_limit_excess_rad", "joint-limit excess", "rad", abs),
     ("odometry_error", "odometry error", "", abs),
+    ("self_clearance_mm", "self-clearance (smallest)", "mm", lambda v: -v),
     ("physics_position_mm", "physics: cube position error", "mm", abs),
     ("physics_yaw_deg", "physics: cube yaw error", "°", abs),
     ("physics_slip_mm", "physics: slip in the grasp", "mm", abs),
@@ -150,10 +150,10 @@ def summarise(outcomes: list[SweepOutcome], elapsed: float) -> list[str]:
              f"({elapsed / n * 1000:.0f} ms a task of wall time)"]
     lines.append("worst figures over all tasks:")
     for key, label, unit, f in _WORST:
-        vals = [(f(o.figures[key]), o.index) for o in outcomes if key in o.figures]
+        vals = [(f(o.figures[key]), o.figures[key], o.index) for o in outcomes if key in o.figures]
         if vals:
-            v, i = max(vals)
-            lines.append(f"  {label:30s} {v:10.4g} {unit:6s} (task {i})")
+            _, v, i = max(vals)
+            lines.append(f"  {label:30s} {abs(v) if f is abs else v:10.4g} {unit:6s} (task {i})")
     return lines
 
 

@@ -89,13 +89,17 @@ class JointLimits(NamedTuple):
     upper: NDArray[np.float64]
 
 
-#: Default arm joint limits (see README "Joint limits").  J3, J4 <= -0.2 keep the arm clear of the
-#: straight-arm singularity (the course's suggestion); the other bounds are the widest box in which a
-#: capsule model of the arm never meets the chassis box, the floor or itself (checked by
-#: tests/test_joint_limits.py on a dense grid of the box).
+#: Default arm joint limits (README "Joint limits and self-collision").  J3, J4 <= -0.2 keep the arm
+#: clear of the straight-arm singularity (the course's suggestion).  Each other bound lies inside the
+#: interval in which that joint alone, the arm otherwise at the centre of the course's start box,
+#: cannot bring the capsule model of ``collision.py`` into contact with the chassis or itself
+#: (J1 any, J2 [-2.08, 2.11], J3 >= -2.20, J4 >= -2.36), and the box contains every posture the
+#: controller used in the sweeps; J5 only rolls the gripper (±2.9: the real arm's cable stop).  No
+#: box can exclude every colliding *combination* while allowing floor grasps, so ``check`` tests the
+#: capsule model on every CSV line as well.
 DEFAULT_JOINT_LIMITS = JointLimits(
-    lower=np.array([-2.0, -1.1, -2.2, -1.9, -2.9]),
-    upper=np.array([2.0, 1.2, -0.2, -0.2, 2.9]),
+    lower=np.array([-1.6, -1.2, -2.0, -1.9, -2.9]),
+    upper=np.array([1.6, 1.2, -0.2, -0.2, 2.9]),
 )
 
 

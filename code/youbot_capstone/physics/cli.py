@@ -1,0 +1,121 @@
+"""Command-line glue for ``youbot-capstone replay``: arguments, then replay (and render) one CSV.
+
+Importing this module does not import MuJoCo, so the main CLI can always offer the subcommand; a
+missing MuJoCo is reported by ``run_replay`` as one line and exit status 2.
+
+Example::
+
+    youbot-capstone replay results/best                      # results/best/youbot.csv
+    youbot-capstone replay results/best --json --video results/best/youbot_mujoco.mp4
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..task import TaskError, load_task, task_path
+from .replay import CsvError, read_csv, replay
+from .scene import MissingSimDependency, import_mujoco, substeps_per_line
+from .video import import_imageio, render_video
+
+__all__ = ["add_replay_arguments", "run_replay", "main", "CSV_FILE"]
+
+CSV_FILE = "youbot.csv"  #: the CSV a TASK folder holds, played when --csv is not given
+EXIT_OK, EXIT_MISSED, EXIT_USAGE = 0, 1, 2
+
+
+def add_replay_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """Add the replay options to ``parser`` (a subcommand's parser) and return it."""
+    parser.add_argument(
+        "task", metavar="TASK", help="the task.toml, or a folder holding one (and youbot.csv)"
+    )
+    parser.add_argument(
+        "--csv",
+        metavar="FILE",
+        type=Path,
+        default=None,
+        help=f"the CSV to play (default: {CSV_FILE} next to the task file)",
+    )
+    parser.add_argument(
+        "--json", action="store_true", help="end the output with one line of JSON holding the result"
+    )
+    parser.add_argument(
+        "--video", metavar="FILE.mp4", type=Path, default=None, help="also render an MP4 video"
+    )
+    parser.add_argument(
+        "--timestep",
+        metavar="SECONDS",
+        type=float,
+        default=0.002,
+        help="physics step: 0.01 s divided by an integer >= 5 (default: 0.002)",
+    )
+    return parser
+
+
+def _fail(message: str) -> int:
+    print(f"error: {message}", file=sys.stderr)
+    return EXIT_USAGE
+
+
+def run_replay(args: argparse.Namespace) -> int:
+    """Replay the CSV of ``args`` (from ``add_replay_arguments``) and print the verdict.
+
+    Returns 0 when the cube ends at the goal, 1 when it does not, 2 on a bad task, CSV, option, or a
+    missing MuJoCo (one line on stderr each).
+    """
+    try:
+        task = load_task(args.task)
+    except TaskError as exc:
+        return _fail(str(exc))
+    csv_path = args.csv if args.csv is not None else task_path(args.task).parent / CSV_FILE
+    try:
+        configs = read_csv(csv_path)
+    except CsvError as exc:
+        return _fail(str(exc))
+    try:
+        substeps_per_line(args.timestep)
+    except ValueError as exc:
+        return _fail(f"--timestep: {exc}")
+    video = args.video
+    if video is not None:
+        if video.suffix.lower() != ".mp4":
+            return _fail(f"--video: {video} must end in .mp4")
+        if not video.parent.is_dir():
+            return _fail(f"--video: no folder {video.parent} to write {video.name} into")
+    try:
+        import_mujoco()
+        if video is not None:
+            import_imageio()
+    except MissingSimDependency as exc:
+        return _fail(str(exc))
+
+    if video is None:
+        result = replay(task, configs, timestep=args.timestep)
+    else:
+        result = render_video(task, configs, video, timestep=args.timestep, progress=True)
+
+    print(
+        f"replay: {csv_path} ({result.lines} lines, {result.duration_s:.2f} s) on {task.source}, "
+        f"timestep {1000 * result.timestep_s:g} ms, {result.wall_time_s:.2f} s"
+    )
+    for line in result.summary():
+        print(line)
+    if video is not None:
+        print(f"video: {video}")
+    if args.json:
+        print(result.to_json())
+    return EXIT_OK if result.success else EXIT_MISSED
+
+
+def main(argv: list[str] | None = None) -> int:
+    """A stand-alone entry point (``python -m youbot_capstone.physics.cli TASK ...``)."""
+    parser = add_replay_arguments(
+        argparse.ArgumentParser(prog="youbot-capstone replay", description="Replay a Scene-6 CSV in MuJoCo.")
+    )
+    return run_replay(parser.parse_args(argv))
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
