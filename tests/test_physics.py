@@ -237,3 +237,13 @@ def test_frame_lines_cover_the_csv_duration():
     lines = frame_lines(2290, 30)  # 22.9 s at 30 fps
     assert len(lines) == 687 and lines[-1] <= 2289
     assert frame_lines(51, 25)[-1] == 48 and len(frame_lines(51, 25)) == 13  # 0.51 s: frames at 0..0.48 s
+
+
+def test_cli_video_with_still_frame(tmp_path, configs, capsys):
+    iio = pytest.importorskip("imageio.v3")
+    write_case(tmp_path, configs[:40])
+    video, still = tmp_path / "v.mp4", tmp_path / "still.png"
+    assert cli(str(tmp_path), "--video", str(video), "--still", f"0.2:{still}") in (0, 1)
+    assert video.is_file() and iio.imread(still).shape == (480, 640, 3)
+    assert cli(str(tmp_path), "--still", f"0.2:{still}") == 2  # a still needs --video
+    assert "--still" in capsys.readouterr().err

@@ -199,15 +199,18 @@ def truncated_pinv(J: npt.ArrayLike, tolerance: float = SV_TOLERANCE) -> NDArray
 def _solve_truncated(Js: NDArray[np.float64], rhs: NDArray[np.float64], tol2: float) -> NDArray[np.float64]:
     """``Js⁺ rhs`` with singular values of Js below √tol2 dropped (eigenvalues of ``G = Js Jsᵀ``).
 
-    Fast path: G⁻¹ is symmetric positive definite, so its trace bounds its largest eigenvalue; if
-    ``tr G⁻¹ < 1/tol2`` every eigenvalue of G exceeds tol2, nothing is truncated and
+    Fast path: for G positive definite, G⁻¹ is too and its trace bounds its largest eigenvalue; if
+    ``0 < tr G⁻¹ < 1/tol2`` every eigenvalue of G exceeds tol2, nothing is truncated and
     ``Jsᵀ G⁻¹ rhs`` is the pseudoinverse solution (G⁻¹ accurate to ~cond(G)·1e-16 ≤ 1e-9 there).
+    For a singular G (e.g. four wheel columns frozen: rank ≤ 5) ``inv`` returns garbage of either
+    sign and astronomically large: the lower bound matters (regression:
+    ``tests/test_robust.py::test_base_still_keeps_the_wheels_still_in_segments_2_4_6_8``).
     Otherwise the eigen-decomposition decides which directions to drop.
     """
     G = Js @ Js.T
     try:
         Gi = np.linalg.inv(G)
-        if Gi.trace() < 1.0 / tol2:
+        if 0.0 < Gi.trace() < 1.0 / tol2:
             return Js.T @ (Gi @ rhs)
     except np.linalg.LinAlgError:
         pass  # exactly singular: the eigen-decomposition handles it

@@ -45,6 +45,12 @@ def add_replay_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPa
         "--video", metavar="FILE.mp4", type=Path, default=None, help="also render an MP4 video"
     )
     parser.add_argument(
+        "--still",
+        metavar="SECONDS:FILE.png",
+        default=None,
+        help="with --video, also save the frame at that time of the CSV as a PNG (e.g. 9:still.png)",
+    )
+    parser.add_argument(
         "--timestep",
         metavar="SECONDS",
         type=float,
@@ -84,6 +90,15 @@ def run_replay(args: argparse.Namespace) -> int:
             return _fail(f"--video: {video} must end in .mp4")
         if not video.parent.is_dir():
             return _fail(f"--video: no folder {video.parent} to write {video.name} into")
+    still = None
+    if args.still is not None:
+        seconds, _, name = args.still.partition(":")
+        try:
+            still = (float(seconds), Path(name))
+        except ValueError:
+            return _fail(f"--still: {args.still!r} is not SECONDS:FILE.png")
+        if video is None or not name.lower().endswith(".png") or not still[1].parent.is_dir():
+            return _fail("--still: needs --video and SECONDS:FILE.png in an existing folder")
     try:
         import_mujoco()
         if video is not None:
@@ -94,7 +109,7 @@ def run_replay(args: argparse.Namespace) -> int:
     if video is None:
         result = replay(task, configs, timestep=args.timestep)
     else:
-        result = render_video(task, configs, video, timestep=args.timestep, progress=True)
+        result = render_video(task, configs, video, timestep=args.timestep, progress=True, still=still)
 
     print(
         f"replay: {csv_path} ({result.lines} lines, {result.duration_s:.2f} s) on {task.source}, "

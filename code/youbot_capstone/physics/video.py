@@ -86,6 +86,16 @@ class _ProgressBar:
             sys.stderr.flush()
 
 
+def _write_png(iio: Any, path: Path, frame: np.ndarray) -> None:
+    tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.png")
+    try:
+        iio.imwrite(tmp, frame, format="PNG")
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
 def render_video(
     task: Any,
     configs: npt.ArrayLike,
@@ -99,6 +109,7 @@ def render_video(
     settle: float = SETTLE,
     params: PhysicsParameters | None = None,
     shadows: bool = False,
+    still: tuple[float, str | Path] | None = None,
 ) -> ReplayResult:
     """Replay ``configs`` with physics and write the video to ``path`` (atomically); return the result.
 
@@ -120,6 +131,8 @@ def render_video(
         As for ``replay``; the verdict is judged after the settle, which is not filmed.
     shadows : bool
         Render shadows (about three times slower on a software renderer).
+    still : (seconds, path), optional
+        Also save the frame nearest that time of the CSV as a PNG (written atomically).
 
     Returns
     -------
@@ -169,6 +182,7 @@ def render_video(
             quality=5,  # imageio 0-10; 5 keeps a 23 s video near 1 MB
             ffmpeg_log_level="error",
         )
+        still_frame = None if still is None else min(len(lines) - 1, max(0, round(still[0] * fps)))
         state = {"frames": 0, "lookat": None, "distance": None}
         alpha = 1.0 - math.exp(-1.0 / (fps * CAMERA_LAG))
         idx = player.index
@@ -194,6 +208,8 @@ def render_video(
             renderer.update_scene(d, camera=camera, scene_option=option)
             frame = renderer.render()
             for _ in range(count):
+                if state["frames"] == still_frame:
+                    _write_png(iio, Path(still[1]), frame)
                 writer.append_data(frame)
                 state["frames"] += 1
             bar.update(state["frames"])
