@@ -16,6 +16,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from . import __version__
+from .physics.cli import add_replay_arguments, run_replay
 
 EXIT_OK, EXIT_WRONG, EXIT_USAGE = 0, 1, 2
 
@@ -182,20 +183,8 @@ exit status: 0 the cube ended at the goal, 1 it did not, 2 bad input
 """
 
 
-def _physics_cli():
-    try:
-        from .physics import cli as physics_cli
-    except ImportError as exc:
-        raise UsageError(f'replay needs MuJoCo: pip install -e ".[sim]" ({exc})') from None
-    return physics_cli
-
-
 def cmd_replay(args: argparse.Namespace) -> int:
-    try:
-        physics_cli = _physics_cli()
-    except UsageError as exc:
-        return _fail(str(exc))
-    return int(physics_cli.run_replay(args))
+    return int(run_replay(args))  # it reports a missing MuJoCo itself, in one line
 
 
 # --- sweep -------------------------------------------------------------------------------------
@@ -218,9 +207,11 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if args.jobs < 1:
         return _fail("--jobs: must be >= 1")
     if args.physics:
+        from .physics.scene import MissingSimDependency, import_mujoco
+
         try:
-            _physics_cli()
-        except UsageError as exc:
+            import_mujoco()
+        except MissingSimDependency as exc:
             return _fail(str(exc))
     out = Path(args.out) if args.out else None
     if out is not None:
@@ -262,15 +253,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("replay", help="replay a CSV in the MuJoCo Scene 6 stand-in [sim extra]",
                        description=REPLAY_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
-    try:
-        from .physics.cli import add_replay_arguments
-    except ImportError:
-        p.add_argument("task", metavar="TASK", help="a task.toml, or a folder holding one")
-        p.add_argument("--csv", metavar="FILE", help="the CSV to replay (default: youbot.csv beside the task)")
-        p.add_argument("--json", action="store_true", help="end with one JSON line of the result")
-        p.add_argument("--video", metavar="FILE.mp4", help="render the replay to this MP4")
-    else:
-        add_replay_arguments(p)
+    add_replay_arguments(p)  # physics/cli.py imports no MuJoCo: --help works without the extra
     p.set_defaults(func=cmd_replay)
 
     p = sub.add_parser("sweep", help="run and check N random tasks from the envelope",
