@@ -247,3 +247,15 @@ def test_cli_video_with_still_frame(tmp_path, configs, capsys):
     assert video.is_file() and iio.imread(still).shape == (480, 640, 3)
     assert cli(str(tmp_path), "--still", f"0.2:{still}") == 2  # a still needs --video
     assert "--still" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("name", ["best", "overshoot", "newTask"])
+def test_results_succeed_at_the_timestep_and_at_half_of_it(name):
+    from conftest import RESULTS
+    from youbot_capstone import load_task
+
+    task = load_task(RESULTS / name)
+    configs = read_csv(RESULTS / name / "youbot.csv")
+    verdicts = [replay(task, configs, timestep=dt) for dt in (0.002, 0.001)]
+    assert all(v.success for v in verdicts), [v.reasons for v in verdicts]
+    assert abs(verdicts[0].position_error_m - verdicts[1].position_error_m) < 0.002

@@ -97,7 +97,7 @@ def mr_loop(task, ref: np.ndarray, steps: int, tolerance: float) -> float:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=2000, help="control steps per MR run (default 2000)")
-    parser.add_argument("--repeat", type=int, default=3, help="runs of each; the best is reported")
+    parser.add_argument("--repeat", type=int, default=5, help="runs of each; the best is reported")
     args = parser.parse_args(argv)
     task = default_task()
     fast = [simulate(task) for _ in range(args.repeat)]

@@ -14,6 +14,7 @@ Twists are 6-vectors ``(ω, v)`` in the book's order.  Everything is plain numpy
 from __future__ import annotations
 
 import math
+from math import atan2, cos, sin, sqrt
 
 import numpy as np
 import numpy.typing as npt
@@ -99,9 +100,9 @@ def _so3_log_floats(
     """so3_log on the nine entries of R (row-major); scalar math, as the control loop calls it."""
     # skew part: R - Rᵀ = 2 sin θ [ω̂]
     ax, ay, az = r21 - r12, r02 - r20, r10 - r01
-    s = 0.5 * math.sqrt(ax * ax + ay * ay + az * az)
+    s = 0.5 * sqrt(ax * ax + ay * ay + az * az)
     c = max(-1.0, min(1.0, 0.5 * (r00 + r11 + r22 - 1.0)))
-    theta = math.atan2(s, c)
+    theta = atan2(s, c)
     if c >= 0.0:
         # θ ≤ 90°: the skew part is well conditioned; θ / (2 sin θ) -> 1/2 as θ -> 0.
         f = 0.5 + theta * theta / 12.0 if theta < _SMALL_ANGLE else 0.5 * theta / s
@@ -117,7 +118,7 @@ def _so3_log_floats(
         wx, wy, wz = sxy, dyy, syz
     else:
         wx, wy, wz = sxz, syz, dzz
-    n = math.sqrt(wx * wx + wy * wy + wz * wz)
+    n = sqrt(wx * wx + wy * wy + wz * wz)
     wx, wy, wz = wx / n, wy / n, wz / n
     dot = wx * ax + wy * ay + wz * az
     if dot < 0.0 or (dot == 0.0 and max((wx, wy, wz), key=abs) < 0.0):
@@ -152,14 +153,14 @@ def _left_jacobian_inverse_coeff(theta: float) -> float:
         # series: 1/12 + θ²/720 + θ⁴/30240; the θ⁴ term is < 4e-17 here
         return 1.0 / 12.0 + theta * theta / 720.0
     half = 0.5 * theta
-    return (1.0 - half * math.cos(half) / math.sin(half)) / (theta * theta)
+    return (1.0 - half * cos(half) / sin(half)) / (theta * theta)
 
 
 def _se3_log_floats(rows: list[list[float]]) -> tuple[float, float, float, float, float, float]:
     """se3_log on the top three rows of T as nested lists (scalar math)."""
     (r00, r01, r02, px), (r10, r11, r12, py), (r20, r21, r22, pz) = rows[:3]
     wx, wy, wz = _so3_log_floats(r00, r01, r02, r10, r11, r12, r20, r21, r22)
-    beta = _left_jacobian_inverse_coeff(math.sqrt(wx * wx + wy * wy + wz * wz))
+    beta = _left_jacobian_inverse_coeff(sqrt(wx * wx + wy * wy + wz * wz))
     # v = p - ½ Ω×p + β Ω×(Ω×p)
     cx, cy, cz = wy * pz - wz * py, wz * px - wx * pz, wx * py - wy * px
     dx, dy, dz = wy * cz - wz * cy, wz * cx - wx * cz, wx * cy - wy * cx

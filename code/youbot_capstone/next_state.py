@@ -8,7 +8,7 @@ That is why every CSV line this package writes satisfies Δq = odometry(ΔW) to 
 
 from __future__ import annotations
 
-import math
+from math import cos, sin
 
 import numpy as np
 import numpy.typing as npt
@@ -35,10 +35,10 @@ def _odometry_floats(phi: float, x: float, y: float, d1: float, d2: float, d3: f
         dqx, dqy = vx, vy
     else:
         # exact integral of a constant body twist: an arc
-        s, c = math.sin(wz), math.cos(wz)
+        s, c = sin(wz), cos(wz)
         dqx = (vx * s + vy * (c - 1.0)) / wz
         dqy = (vy * s + vx * (1.0 - c)) / wz
-    cf, sf = math.cos(phi), math.sin(phi)
+    cf, sf = cos(phi), sin(phi)
     return phi + wz, x + cf * dqx - sf * dqy, y + sf * dqx + cf * dqy
 
 
@@ -120,10 +120,10 @@ def next_state_list(cfg: list[float], u: list[float], dt: float, lim: list[float
     """``next_state`` on plain lists (the control loop's kernel): 12 floats, 9 speeds, 9 limits."""
     if lim is not None:
         u = [min(max(v, -m), m) for v, m in zip(u, lim)]
-    d = [v * dt for v in u]
-    phi, x, y = _odometry_floats(cfg[0], cfg[1], cfg[2], d[0], d[1], d[2], d[3])
+    d0, d1, d2, d3, d4, d5, d6, d7, d8 = [v * dt for v in u]
+    phi, x, y = _odometry_floats(cfg[0], cfg[1], cfg[2], d0, d1, d2, d3)
     return [
         phi, x, y,
-        cfg[3] + d[4], cfg[4] + d[5], cfg[5] + d[6], cfg[6] + d[7], cfg[7] + d[8],
-        cfg[8] + d[0], cfg[9] + d[1], cfg[10] + d[2], cfg[11] + d[3],
+        cfg[3] + d4, cfg[4] + d5, cfg[5] + d6, cfg[6] + d7, cfg[7] + d8,
+        cfg[8] + d0, cfg[9] + d1, cfg[10] + d2, cfg[11] + d3,
     ]

@@ -13,6 +13,7 @@ both against modern_robotics on random configurations (agreement ~1e-15).
 from __future__ import annotations
 
 import math
+from math import cos, sin
 from typing import NamedTuple
 
 import numpy as np
@@ -134,11 +135,11 @@ def kinematics_rows(c: list[float]) -> tuple[list[list[float]], list[float]]:
     phi, x, y, t1, t2, t3, t4, t5 = c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]
     a3 = t2 + t3
     a4 = a3 + t4
-    s2, c2 = math.sin(t2), math.cos(t2)
-    s3, c3 = math.sin(a3), math.cos(a3)
-    s4, c4 = math.sin(a4), math.cos(a4)
-    c1, s1 = math.cos(t1), math.sin(t1)
-    c5, s5 = math.cos(t5), math.sin(t5)
+    s2, c2 = sin(t2), cos(t2)
+    s3, c3 = sin(a3), cos(a3)
+    s4, c4 = sin(a4), cos(a4)
+    c1, s1 = cos(t1), sin(t1)
+    c5, s5 = cos(t5), sin(t5)
     # Positive J2..J4 rotate about -y: a link at cumulative pitch a has (Δradial, Δz) = L(-sin a, cos a).
     # Offsets (dr, dz) from joints 4, 3, 2 to {e} in the arm plane:
     dr4, dz4 = -L4 * s4, L4 * c4
@@ -149,11 +150,11 @@ def kinematics_rows(c: list[float]) -> tuple[list[list[float]], list[float]]:
 
     # --- T_se = T_sb T_b0 T_0e with R_se = Rz(ψ) Ry(-a4) Rz(θ5), ψ = φ + θ1 ---
     psi = phi + t1
-    cp, sp = math.cos(psi), math.sin(psi)
+    cp, sp = cos(psi), sin(psi)
     m00, m01 = c4 * c5, -c4 * s5  # Ry(-a4) Rz(θ5), first row (third entry -s4); second row (s5, c5, 0)
     T = [
-        [cp * m00 - sp * s5, cp * m01 - sp * c5, -cp * s4, x + ARM_BASE_X * math.cos(phi) + radius * cp],
-        [sp * m00 + cp * s5, sp * m01 + cp * c5, -sp * s4, y + ARM_BASE_X * math.sin(phi) + radius * sp],
+        [cp * m00 - sp * s5, cp * m01 - sp * c5, -cp * s4, x + ARM_BASE_X * cos(phi) + radius * cp],
+        [sp * m00 + cp * s5, sp * m01 + cp * c5, -sp * s4, y + ARM_BASE_X * sin(phi) + radius * sp],
         [s4 * c5, -s4 * s5, c4, CHASSIS_HEIGHT + ARM_BASE_Z + height],
     ]
 
