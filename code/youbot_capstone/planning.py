@@ -163,7 +163,7 @@ def planar_arm_ik(radius: float, height: float, pitch: float) -> NDArray[np.floa
     Returns None when the point is out of reach.
 
     Example Input: ``planar_arm_ik(0.28, 0.075, math.radians(165))``
-    Output: about ``[0, -0.68, -1.50, -0.69, 0]``
+    Output: ``[0, -0.607, -1.675, -0.598, 0]`` (the pitches sum to -165°)
     """
     a4 = -pitch  # cumulative pitch of the last link: z_e = (-sin a4, cos a4) in (radial, up)
     er = radius - J2_OFFSET_X

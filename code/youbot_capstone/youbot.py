@@ -207,8 +207,15 @@ def pose_and_jacobian(config: npt.ArrayLike) -> tuple[NDArray[np.float64], NDArr
     equals ``Ad(T_0e⁻¹ T_b0⁻¹) F6`` (tests compare both on random configurations).
 
     Example Input: ``pose_and_jacobian([0, 0, 0, 0, 0, 0.2, -1.6, 0, 0, 0, 0, 0])[1][:, :4]``
-    Output: every wheel column is ``(0, 0, 0, 0.00202, 0, 0.01170)`` up to the ∓ of ω_bz's part
-    (forward drive: r/4 = 0.011875 m/s per rad/s along x_s, i.e. mostly along z_e here).
+    (the wheel columns at the course's Milestone 3 configuration)
+    Output::
+
+        [[ 0.0304, -0.0304, -0.0304,  0.0304],    ω: the chassis yaw ∓r/(4(l+w)) about z_s,
+         [ 0.    ,  0.    ,  0.    ,  0.    ],       seen from {e}
+         [-0.0052,  0.0052,  0.0052, -0.0052],
+         [ 0.0020,  0.0020,  0.0020,  0.0020],    v: forward drive r/4 = 0.011875 m/s along x_s,
+         [-0.0238,  0.0238,  0.0001, -0.0001],       mostly along z_e here
+         [ 0.0117,  0.0117,  0.0117,  0.0117]]
     """
     T, J = kinematics_rows(_config_list(config))
     return np.array(T + [[0.0, 0.0, 0.0, 1.0]]), np.array(J).reshape(6, 9)
