@@ -75,6 +75,20 @@ BAD = [
     ("speed = 3\n", "speed: unknown key"),
     ("[cube\ninitial = [1, 0, 0]\n", "TOML syntax error"),
     ("[robot]\ninitial = [0,0,0, 0,0,0.1,-1,0, 0,0,0,0, 0]\n", "outside its joint limits"),
+    ("[robot]\ninitial = [0,0,0, 0,-0.4,-2.0,-1.9,0, 0,0,0,0, 0]\n", "starts inside the chassis or itself"),
+    ("[controller]\nsv_tolerance = 0.0\n", "controller.sv_tolerance: must be >= 1e-09"),
+    ("[controller]\nKp = 250\n", "controller.Kp: too large for the control step"),
+    ("[controller]\nKi = 60\n", "controller.Ki: too large for the control step"),
+    ("[controller]\nwheel_weight = 1e300\n", "controller.wheel_weight: must be <= 1e+06"),
+    ("[cube]\ninitial = [1e300, 0, 0]\n", "cube.initial[0]: 1e+300 is out of range"),
+    ("[cube]\ninitial = [1e4, 0, 0]\n", "cube.initial[0]: 10000 is out of range"),
+    ("[robot]\ninitial = [1e300,0,0, 0,0,-0.5,-1,0, 0,0,0,0, 0]\n", "robot.initial[0]"),
+    ("[trajectory]\nTse_initial = [[1,0,0,1e300],[0,1,0,0],[0,0,1,0.5],[0,0,0,1]]\n", "out of range"),
+    ("[trajectory]\nmax_linear_speed = 1e-9\n", "trajectory.max_linear_speed: must be >= 0.01"),
+    ("[trajectory]\nmax_angular_speed = 1e-12\n", "trajectory.max_angular_speed: must be >= 0.01"),
+    ("[trajectory]\ngrasp_pitch = 2.356\n", "trajectory.grasp_pitch: at 135° the arm cannot reach"),
+    ("[cube]\ninitial = [19.0, 19.0, 0]\ngoal = [-19.0, -19.0, 0]\n[trajectory]\nmax_linear_speed = 0.01\n",
+     "cube: the reference would be"),
 ]
 
 
@@ -133,6 +147,41 @@ def test_crash_mid_write_leaves_previous_outputs(tmp_path, monkeypatch):
             assert after[name] == before[name]
 
 
+def test_a_folder_in_the_way_changes_nothing(tmp_path, capsys):
+    folder = write_task(tmp_path / "t", GOOD)
+    assert main(["run", str(folder), "--quiet"]) == 0
+    (folder / "log.txt").unlink()
+    (folder / "log.txt").mkdir()  # the last file's target is a folder: its rename must fail
+    before = {p.name: p.read_bytes() for p in folder.iterdir() if p.is_file()}
+    (folder / "task.toml").write_text(GOOD.replace("Kp = 1.5", "Kp = 2.5"))
+    assert main(["run", str(folder), "--quiet"]) == 2
+    assert "cannot write" in capsys.readouterr().err
+    after = {p.name: p.read_bytes() for p in folder.iterdir() if p.is_file()}
+    for name in before:
+        if name != "task.toml":
+            assert after[name] == before[name], name
+    assert sorted(after) == sorted(before)
+
+
+def test_rename_failure_midway_is_rolled_back(tmp_path, monkeypatch):
+    (tmp_path / "a").write_bytes(b"old a")
+    (tmp_path / "b").write_bytes(b"old b")
+    real_replace = outputs.os.replace
+    calls = []
+
+    def replace(src, dst):
+        calls.append(dst)
+        if len(calls) == 2 and str(dst).endswith("b"):
+            raise OSError(5, "Input/output error")
+        return real_replace(src, dst)
+
+    monkeypatch.setattr(outputs.os, "replace", replace)
+    with pytest.raises(OSError):
+        outputs.write_files(tmp_path, {"a": b"new a", "b": b"new b", "c": b"new c"})
+    assert (tmp_path / "a").read_bytes() == b"old a" and (tmp_path / "b").read_bytes() == b"old b"
+    assert sorted(os.listdir(tmp_path)) == ["a", "b"]
+
+
 def test_write_files_is_all_or_nothing(tmp_path, monkeypatch):
     (tmp_path / "a").write_bytes(b"old a")
     real_stage = outputs._stage
@@ -184,6 +233,26 @@ def test_check_bad_csv(tmp_path, capsys, content, message):
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1
     assert main(["check", str(folder), "--csv", str(tmp_path / "missing.csv")]) == 2
+
+
+def test_check_json_is_strict_json_even_for_absurd_csvs(tmp_path, capsys):
+    import json
+
+    folder = write_task(tmp_path / "t", GOOD)
+    row = "0,0,0,0,0,-0.5,-1,0,{w},0,0,0,0"
+    (folder / "youbot.csv").write_text("\n".join(row.format(w=w) for w in ("1e308", "-1e308", "0")) + "\n")
+    assert main(["check", str(folder), "--json"]) == 2  # absurd values are bad input
+    assert "out of range" in capsys.readouterr().err
+    # the largest values a CSV may hold still give strict JSON
+    (folder / "youbot.csv").write_text("\n".join(row.format(w=w) for w in ("1e6", "-1e6", "0")) + "\n")
+    assert main(["check", str(folder), "--json"]) == 1
+    data = json.loads(capsys.readouterr().out.strip().splitlines()[-1])  # fails on NaN/Infinity
+    assert data["ok"] is False and data["problems"]
+
+
+def test_sweep_rejects_a_negative_seed(capsys):
+    assert main(["sweep", "2", "--seed", "-1"]) == 2
+    assert capsys.readouterr().err.strip() == "error: --seed: must be >= 0"
 
 
 def test_twelve_value_robot_start_and_matrix_gains(tmp_path):

@@ -79,9 +79,10 @@ def test_only_floor_fingers_and_cube_are_respondable():
     assert names == {"floor", "pad_left", "pad_right", "cube"}
 
 
-def test_timestep_must_split_a_line_into_five_or_more_steps(configs):
-    with pytest.raises(ValueError, match="5 or more"):
-        replay(default_task(), configs[:10], timestep=0.003)
+def test_timestep_must_split_a_line_into_five_to_100_steps(configs):
+    for bad in (0.003, 0.005, 1e-300, 5e-5):
+        with pytest.raises(ValueError, match="5 to 100 equal steps"):
+            replay(default_task(), configs[:10], timestep=bad)
 
 
 # --- the verdict ---------------------------------------------------------------------------------
@@ -259,3 +260,21 @@ def test_results_succeed_at_the_timestep_and_at_half_of_it(name):
     verdicts = [replay(task, configs, timestep=dt) for dt in (0.002, 0.001)]
     assert all(v.success for v in verdicts), [v.reasons for v in verdicts]
     assert abs(verdicts[0].position_error_m - verdicts[1].position_error_m) < 0.002
+
+
+def test_cli_refuses_bad_video_still_and_huge_values(tmp_path, configs, capsys):
+    write_case(tmp_path, configs[:20])
+    (tmp_path / "v.mp4").mkdir()
+    assert cli(str(tmp_path), "--video", str(tmp_path / "v.mp4")) == 2
+    assert "is a folder" in capsys.readouterr().err
+    for still in ("nan:s.png", "inf:s.png", "-1:s.png", "x:s.png"):
+        assert cli(str(tmp_path), "--video", str(tmp_path / "w.mp4"), f"--still={still}") == 2
+        assert capsys.readouterr().err.startswith("error: --still")
+    assert cli(str(tmp_path), "--timestep", "1e-300") == 2
+    assert capsys.readouterr().err.startswith("error: --timestep")
+    rows = configs[:20].copy()
+    rows[5, 1] = 1e300
+    write_case(tmp_path / "huge", rows)
+    assert cli(str(tmp_path / "huge")) == 2
+    assert "out of range" in capsys.readouterr().err
+    assert not (tmp_path / "w.mp4").exists()

@@ -183,8 +183,9 @@ def test_sweep_of_50_tasks_is_all_right():
     assert not failures
     assert max(o.figures["joint_limit_excess_rad"] for o in outcomes) == 0.0
     assert min(o.figures["self_clearance_mm"] for o in outcomes) > 0.0
-    half_turns = [o for o in outcomes if "goal" in o.toml]
-    assert half_turns
+    # the envelope includes goals turned by exactly π from the start (reduced by the symmetric grasps)
+    turns = [random_task_dict(2026, i)["cube"] for i in range(50)]
+    assert any(abs(c["goal"][2] - c["initial"][2] - math.pi) < 1e-12 for c in turns)
 
 
 def test_sweep_command_reports_and_saves_failures(tmp_path, capsys, monkeypatch):
@@ -219,3 +220,32 @@ def test_grid_corner_is_why_a_box_is_not_enough():
     hi = [0.5, 0.4, -0.3, -0.3]
     corners = np.array([list(c) + [0.0] for c in itertools.product(*zip(lo, hi))])
     assert collides(corners).any()
+
+
+def test_settle_time_is_exact_across_critical_damping_and_skips_unfed_axes():
+    from youbot_capstone.planning import error_response, settle_time
+
+    I = np.eye(6)
+    times = [settle_time(2.0 * I, ki * I, 0.9)[0] for ki in (0.99999999, 1.0, 1.00000001)]
+    assert max(times) - min(times) <= 0.02
+    # the exact response of critical damping (1 + t) e^{-t} at kp = 2, ki = 1
+    t = np.arange(0, 10.001, 0.01)
+    np.testing.assert_allclose(error_response(2.0, 1.0, 10.0), np.abs((1 - t) * np.exp(-t)), atol=1e-12)
+    # P control: e^{-kp t}, twice the time to 1e-3
+    assert abs(settle_time(1.5 * I, 0 * I, 0.9)[0] - 2 * np.log(900) / 1.5) < 0.03
+    # axes without feedback do not switch settling off for the others
+    assert settle_time(np.diag([0, 0, 0, 1.5, 1.5, 1.5]), 0 * I, 0.9)[0] > 5
+    # a small Ki adds a slow mode of amplitude ki/kp^2: at 0.001 it stays below 1e-3 (no 60 s cap)
+    small, capped = settle_time(1.5 * I, 0.001 * I, 0.9)
+    assert not capped and abs(small - settle_time(1.5 * I, 0 * I, 0.9)[0]) < 1.0
+    assert settle_time(1.5 * I, 0.01 * I, 0.9) == (60.0, True)  # capped, and said so
+
+
+def test_full_gain_matrix_settles_on_its_slowest_eigenvalue():
+    Kp = 1.5 * np.eye(6)
+    Kp[3, 4] = Kp[4, 3] = 1.0  # eigenvalues 0.5 and 2.5 in the vx-vy plane
+    t = default_task().with_changes(Kp=Kp)
+    r = simulate(t)
+    assert r.plan.settle > 2 * np.log(np.linalg.norm(r.plan.initial_error) / 1e-3) / 0.5 - 0.1
+    v = check_csv(t, r.configs)
+    assert v.ok, v.problems

@@ -109,10 +109,20 @@ def test_overshoot_overshoots_and_still_settles_in_segment_1(results):
     st = error_stats(results["overshoot"])
     assert max(st.overshoot) >= 0.10
     assert st.converged_time is not None and st.converged_time < st.segment1_end
-    # oscillation: some component crosses zero at least twice
-    e = results["overshoot"].xerr
-    crossings = max(int(np.sum(np.diff(np.sign(e[:, i])) != 0)) for i in range(6))
-    assert crossings >= 2
+    # oscillation: past the overshoot the error swings back across zero by a visible amount (the
+    # second extremum of an underdamped response, 0.28² ≈ 8 % here), which best never does
+    for name, expected in (("overshoot", True), ("best", False)):
+        e = results[name].xerr
+        swings = []
+        for i in range(6):
+            e0 = e[0, i]
+            past = np.flatnonzero(np.sign(e[:, i]) == -np.sign(e0))
+            if len(past) == 0:
+                swings.append(0.0)
+                continue
+            first = int(np.argmax(-np.sign(e0) * e[:, i]))  # the overshoot
+            swings.append(float(max(0.0, (np.sign(e0) * e[first:, i]).max()) / abs(e0)))
+        assert (max(swings) >= 0.02) == expected, (name, swings)
 
 
 def test_best_and_overshoot_use_the_default_cube_and_newtask_another(results):

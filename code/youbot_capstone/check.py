@@ -96,7 +96,13 @@ class Verdict:
         return "\n".join(lines)
 
     def to_dict(self) -> dict[str, Any]:
-        return {"ok": self.ok, "problems": list(self.problems), **self.figures}
+        """The verdict as plain JSON-safe values (non-finite figures become None)."""
+        def plain(v: Any) -> Any:
+            if isinstance(v, (float, np.floating)):
+                return float(v) if math.isfinite(v) else None
+            return int(v) if isinstance(v, np.integer) else v
+
+        return {"ok": self.ok, "problems": list(self.problems), **{k: plain(v) for k, v in self.figures.items()}}
 
 
 def _transitions(g: NDArray[np.float64]) -> list[tuple[int, int]]:
@@ -121,19 +127,19 @@ def check_csv(task: Task, configs: npt.ArrayLike) -> Verdict:
     # --- start, odometry, speeds, limits ---
     start_err = float(np.abs(C[0, :12] - task.robot_initial[:12]).max())
     fig["start_error"] = start_err
-    if start_err > tol["start"]:
+    if not start_err <= tol["start"]:  # (written so that NaN fails too)
         problems.append(f"the first line is not robot.initial (off by {start_err:.2e})")
     q = odometry_many(C[:-1, 0:3], np.diff(C[:, 8:12], axis=0))
     odo = float(np.abs(q - C[1:, 0:3]).max())
     fig["odometry_error"] = odo
-    if odo > tol["odometry"]:
+    if not odo <= tol["odometry"]:
         problems.append(f"chassis motion differs from the wheels' odometry by {odo:.2e}")
     rates = np.abs(np.diff(C[:, 3:12], axis=0)) / DT
     fig["max_joint_speed"] = float(rates[:, 0:5].max())
     fig["max_wheel_speed"] = float(rates[:, 5:9].max())
-    if fig["max_joint_speed"] > task.max_joint_speed + _SPEED_SLACK:
+    if not fig["max_joint_speed"] <= task.max_joint_speed + _SPEED_SLACK:
         problems.append(f"an arm joint moves at {fig['max_joint_speed']:.3f} rad/s > {task.max_joint_speed}")
-    if fig["max_wheel_speed"] > task.max_wheel_speed + _SPEED_SLACK:
+    if not fig["max_wheel_speed"] <= task.max_wheel_speed + _SPEED_SLACK:
         problems.append(f"a wheel turns at {fig['max_wheel_speed']:.3f} rad/s > {task.max_wheel_speed}")
     excess = 0.0
     if task.joint_limits is not None:
@@ -145,9 +151,14 @@ def check_csv(task: Task, configs: npt.ArrayLike) -> Verdict:
     clear = min_clearance(C[:, 3:8])
     fig["self_clearance_mm"] = 1000 * float(clear.min())
     if clear.min() < 0.0:
-        problems.append(f"the arm meets the chassis or itself (capsule model) at line {int(np.argmin(clear))}")
+        first = int(np.flatnonzero(clear < 0.0)[0])
+        problems.append(f"the arm meets the chassis or itself (capsule model) from line {first}, "
+                        f"by up to {-1000 * clear.min():.0f} mm")
     if not np.all(np.isin(C[:, 12], (0.0, 1.0))):
         problems.append("gripper values other than 0 and 1")
+        return Verdict(False, problems, fig)
+    if not np.all(np.isfinite(C)):
+        problems.append("values that are not finite")
         return Verdict(False, problems, fig)
 
     # --- gripper events ---

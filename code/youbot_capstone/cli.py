@@ -76,6 +76,19 @@ def _display(path: Path) -> str:
         return str(absolute)
 
 
+def _check_dir(path: Path) -> None:
+    """Fail early (before any work) if ``path`` cannot become an output folder; creates nothing."""
+    p = path
+    while not p.exists():
+        if p.parent == p:
+            break
+        p = p.parent
+    if not p.is_dir():
+        raise UsageError(f"--out: cannot create the folder {path}: {p} is not a folder")
+    if not os.access(p, os.W_OK | os.X_OK):
+        raise UsageError(f"--out: cannot write into {p}")
+
+
 def _prepare_dir(path: Path) -> None:
     try:
         path.mkdir(parents=True, exist_ok=True)
@@ -101,25 +114,30 @@ def cmd_run(args: argparse.Namespace) -> int:
         return _fail(str(exc))
     out = _output_dir(args.task, args.out)
     try:
-        _prepare_dir(out)
+        _check_dir(out)
     except UsageError as exc:
         return _fail(str(exc))
     say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
     command = "youbot-capstone run " + " ".join(shlex.quote(a) for a in args.argv)
     say("Generating animation csv file.")
     t0 = time.perf_counter()
-    result = simulate(task)
+    try:
+        result = simulate(task)  # planning can still refuse the task (e.g. an unreachable pitch)
+    except TaskError as exc:
+        return _fail(str(exc))
     t_sim = time.perf_counter() - t0
     # Check the CSV as it is written (8 decimals), not the unrounded simulation.
     written = np.loadtxt(csv_text(result.configs).splitlines(), delimiter=",")
     verdict = check_csv(task, written)
     say("Writing error plot data.")
-    folder = _display(out)
-    files = render_outputs(result, verdict, command=command, folder=folder)
+    files = render_outputs(result, verdict, command=command, folder=_display(out))
     try:
+        _prepare_dir(out)
         paths = write_files(out, files)
+    except UsageError as exc:
+        return _fail(str(exc))
     except OSError as exc:
-        return _fail(f"--out: cannot write into {out}: {exc.strerror or exc}")
+        return _fail(f"output folder {out}: cannot write: {exc.strerror or exc}")
     say(
         f"  {len(result.configs)} lines; control loop {result.elapsed * 1e3:.0f} ms "
         f"({result.elapsed / max(1, len(result.reference) - 1) * 1e6:.1f} µs per step); "
@@ -165,7 +183,7 @@ def cmd_check(args: argparse.Namespace) -> int:
     verdict = check_csv(task, configs)
     print(verdict.summary())
     if args.json:
-        print(json.dumps(verdict.to_dict(), sort_keys=True))
+        print(json.dumps(verdict.to_dict(), sort_keys=True, allow_nan=False))
     return EXIT_OK if verdict.ok else EXIT_WRONG
 
 
@@ -204,6 +222,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     if args.n < 1:
         return _fail("N: must be a positive number of tasks")
+    if args.seed < 0:
+        return _fail("--seed: must be >= 0")
     if args.jobs < 1:
         return _fail("--jobs: must be >= 1")
     if args.physics:

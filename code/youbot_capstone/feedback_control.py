@@ -40,10 +40,12 @@ __all__ = [
     "SV_TOLERANCE",
 ]
 
-#: Singular values of J_e below this are treated as zero by the pseudoinverse.  Away from the arm's
-#: singularities J_e's smallest singular values are 0.01-0.03 (chassis directions: a wheel radian
-#: moves {e} by about r/4 = 0.012 m); 1e-3 keeps those and drops only directions that would need
-#: more than ~1000 rad/s of wheel or joint speed per unit of twist.
+#: Singular values below this are treated as zero by the pseudoinverse.  It applies to the Jacobian
+#: the pseudoinverse inverts: J_e itself without weights, J_e S (S = diag(w)^-½) with them.  Away from
+#: the arm's singularities the smallest singular values are 0.017-0.025 for J_e and 0.005-0.014 for
+#: J_e S at the default weights (the default task's run), the chassis directions (a wheel radian moves
+#: {e} by about r/4 = 0.012 m); 1e-3 keeps those and drops only directions that would need more than
+#: ~1000 rad/s of wheel or joint speed per unit of (weighted) twist.
 SV_TOLERANCE = 1e-3
 
 
@@ -168,11 +170,13 @@ def feedback_control(
 
         Xd      = [[0, 0, 1, 0.5], [0, 1, 0, 0], [-1, 0, 0, 0.5], [0, 0, 0, 1]]
         Xd_next = [[0, 0, 1, 0.6], [0, 1, 0, 0], [-1, 0, 0, 0.3], [0, 0, 0, 1]]
-        X       = [[0.170, 0, 0.985, 0.387], [0, 1, 0, 0], [-0.985, 0, 0.170, 0.570], [0, 0, 0, 1]]
+        X       = end_effector_pose([0, 0, 0, 0, 0, 0.2, -1.6, 0])   # the page prints it to 3 decimals:
+                  # [[0.170, 0, 0.985, 0.387], [0, 1, 0, 0], [-0.985, 0, 0.170, 0.570], [0, 0, 0, 1]]
         feedback_control(X, Xd, Xd_next, Kp=0, Ki=0, dt=0.01)
 
     Output: ``V = (0, 0, 0, 21.409, 0, 6.455)``, ``Xerr = (0, 0.171, 0, 0.080, 0, 0.107)``;
-    with ``Kp = 1``: ``V = (0, 0.171, 0, 21.488, 0, 6.562)``.
+    with ``Kp = 1``: ``V = (0, 0.171, 0, 21.488, 0, 6.562)``.  (With the 3-decimal X instead,
+    V = (0, 0, 0, 21.400, 0, 6.450): the page's values are those of the exact X.)
     """
     prior = [0.0] * 6 if integral is None else np.asarray(integral, dtype=float).reshape(6).tolist()
     Xd_rows = _rows(Xd)
@@ -270,8 +274,8 @@ def speeds_lists(
     null = None
     if null_motion is not None:
         null = np.array(null_motion) if frozen is None else np.where(frozen, 0.0, null_motion)
-    limited = False
-    for _ in range(6):
+    limited = scaled = False
+    for _ in range(6):  # each pass blocks at least one more of the five joints, so 6 always suffice
         Js = J * S
         if null is None:
             qdot = (S * _solve_truncated(Js, Vv, tol2)).tolist()
@@ -283,8 +287,7 @@ def speeds_lists(
             ratio = max(map(truediv, map(abs, qdot), max_speed))
             if ratio > 1.0:
                 qdot = [q / ratio for q in qdot]  # scale all alike: the twist keeps its direction
-                if info is not None:
-                    info[1] += 1
+                scaled = True
         if limits is None:
             break
         over = _limit_blocked(theta, qdot, limits[0], limits[1], dt)
@@ -298,10 +301,9 @@ def speeds_lists(
             null = null.copy()
             null[cols] = 0.0
         limited = True
-    else:
-        qdot[4:9] = [0.0] * 5  # not reached: each pass blocks at least one more of the five joints
-    if limited and info is not None:
-        info[0] += 1
+    if info is not None:
+        info[0] += limited
+        info[1] += scaled
     return qdot
 
 

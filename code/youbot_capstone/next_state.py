@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 
 from .youbot import F
 
-__all__ = ["next_state", "next_state_list", "odometry", "odometry_many", "clip_speeds"]
+__all__ = ["next_state", "next_state_list", "odometry", "odometry_many"]
 
 # Below this chassis rotation per step the exact arc formula's 1/Δφ is replaced by its limit
 # (straight line); the arc's deviation from the chord there is < Δφ·|v|/2 ≈ 1e-12 m.
@@ -66,18 +66,6 @@ def odometry_many(q: npt.ArrayLike, d_wheels: npt.ArrayLike) -> NDArray[np.float
     dqy = np.where(straight, vy, (vy * s + vx * (1.0 - c)) / safe)
     cf, sf = np.cos(q[:, 0]), np.sin(q[:, 0])
     return np.stack((q[:, 0] + wz, q[:, 1] + cf * dqx - sf * dqy, q[:, 2] + sf * dqx + cf * dqy), axis=1)
-
-
-def clip_speeds(controls: npt.ArrayLike, max_speed: float | npt.ArrayLike | None) -> NDArray[np.float64]:
-    """Clip each of the 9 speeds to ``[-max_speed, max_speed]`` (scalar, or 9 per-entry limits).
-
-    ``None`` means no limit.
-    """
-    u = np.asarray(controls, dtype=float)
-    if max_speed is None:
-        return u.copy()
-    lim = np.asarray(max_speed, dtype=float)
-    return np.minimum(np.maximum(u, -lim), lim)
 
 
 def next_state(

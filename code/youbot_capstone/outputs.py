@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 from . import __version__
 from .check import Verdict
 from .lie import rotation_angle
+from .planning import CONVERGED
 from .simulation import Result
 from .youbot import DT, end_effector_pose
 
@@ -39,7 +40,6 @@ __all__ = [
     "readme_text",
     "render_outputs",
     "write_files",
-    "atomic_write",
     "CSV_NAME",
     "XERR_NAME",
 ]
@@ -51,12 +51,13 @@ PNG_NAME = "Xerr.png"
 LOG_NAME = "log.txt"
 README_NAME = "README.txt"
 
-#: |X_err| below this counts as converged (the course's "very little error").
-CONVERGED = 1e-3
 COMPONENTS = ("ωx", "ωy", "ωz", "vx", "vy", "vz")
 
 
 MIN_CSV_LINES = 2  # a CSV needs at least one 0.01 s interval
+#: Largest |value| per CSV column: φ [rad], x, y [m], J1..J5 [rad], W1..W4 [rad].  Beyond them no
+#: check or replay means anything (and float precision is gone).
+CSV_BOUNDS = np.array([1e3, 1e3, 1e3] + [1e3] * 5 + [1e6] * 4)
 
 
 class CSVError(ValueError):
@@ -84,7 +85,7 @@ def read_csv(path: str | Path) -> NDArray[np.float64]:
         With a one-line message naming the file, the line and the problem.
 
     Example Input: ``read_csv("results/best/youbot.csv")``
-    Output: an array of shape (2290, 13)
+    Output: an array of shape (N, 13), one row per line of the file
     """
     p = Path(path)
     if not p.exists():
@@ -110,6 +111,9 @@ def read_csv(path: str | Path) -> NDArray[np.float64]:
                 raise CSVError(f"{p} line {number} column {col}: {cell.strip()!r} is not a number") from None
             if not math.isfinite(value):
                 raise CSVError(f"{p} line {number} column {col}: {cell.strip()} is not a finite number")
+            if col <= 12 and abs(value) > CSV_BOUNDS[col - 1]:
+                raise CSVError(f"{p} line {number} column {col}: {cell.strip()} is out of range "
+                               f"(|value| <= {CSV_BOUNDS[col - 1]:g})")
             row.append(value)
         if row[12] not in (0.0, 1.0):
             raise CSVError(
@@ -249,6 +253,22 @@ def controller_name(result: Result) -> str:
     return "feedforward" + fb
 
 
+def _settle_text(plan, task) -> str:
+    seg1 = plan.segments[0].steps * DT
+    if task.settle is not None:
+        need = f"the task asks for at least {task.settle:.2f} s"
+    elif plan.settle_capped:
+        need = (f"the feedback needs more than {plan.settle:.0f} s to bring |X_err| below {CONVERGED:g} "
+                "(a slow integral mode): capped there")
+    elif plan.settle > 0:
+        need = f"the feedback needs {plan.settle:.2f} s (twice its time to |X_err| < {CONVERGED:g})"
+    else:
+        need = "no feedback settling is needed"
+    longer = "the motion" if plan.motion_time >= plan.settle else "the feedback"
+    return (f"segment 1: {seg1:.2f} s, set by {longer} ({plan.motion_time:.2f} s for the motion at the "
+            f"reference speeds; {need})")
+
+
 def log_text(result: Result, verdict: Verdict, command: str) -> str:
     """log.txt: how the program was called, with what, what it did (no timings: reproducible)."""
     task, plan = result.task, result.plan
@@ -276,8 +296,7 @@ def log_text(result: Result, verdict: Verdict, command: str) -> str:
         f"initial error: {st.initial_position_m:.4f} m, {st.initial_angle_deg:.2f}°, |X_err| = "
         f"{st.initial_norm:.4f}",
         f"symmetric grasp chosen: pick Rz({plan.pick_symmetry}·90°), place Rz({plan.place_symmetry}·90°)",
-        f"segment 1 lengthened to at least {plan.settle:.2f} s for the feedback to settle"
-        if plan.settle > 0 else "segment 1: no settling time needed",
+        _settle_text(plan, task),
         "reference segments:",
     ]
     start = 0
@@ -377,27 +396,57 @@ def _stage(folder: Path, name: str, data: bytes) -> str:
     return tmp
 
 
-def atomic_write(path: str | os.PathLike[str], data: bytes) -> None:
-    """Write ``data`` to ``path`` via a temporary file in the same folder and an atomic rename."""
-    write_files(Path(path).parent, {Path(path).name: data})
-
-
 def write_files(out_dir: str | os.PathLike[str], files: Mapping[str, bytes]) -> list[Path]:
-    """Write several files atomically: all temporaries first, then all renames.
+    """Write several files all-or-nothing: all temporaries first, then all renames.
 
-    If anything fails before the renames (disk full, Ctrl-C), no existing file has changed.
+    Before the renames every target is checked (no folder in the way); if a rename still fails, the
+    files already replaced are restored from hard-link backups taken just before.  So on any error
+    (disk full, a folder in the way, Ctrl-C) the folder holds what it held before.
     """
     out = Path(out_dir)
     staged: list[tuple[str, Path]] = []
+    backups: list[tuple[str | None, Path]] = []
+    done: list[Path] = []
     try:
         for name, data in files.items():
             staged.append((_stage(out, name, data), out / name))
-        written = []
+        for _, final in staged:
+            if final.is_dir():
+                raise IsADirectoryError(21, "Is a directory", str(final))
+        for _, final in staged:
+            backups.append((_backup(final), final))
         for tmp, final in staged:
             os.replace(tmp, final)
-            written.append(final)
-        return written
+            done.append(final)
+        return done
+    except BaseException:
+        for (backup, final) in backups:
+            if final in done:
+                if backup is None:
+                    final.unlink(missing_ok=True)
+                else:
+                    os.replace(backup, final)
+        raise
     finally:
         for tmp, _ in staged:
             if os.path.exists(tmp):
                 os.unlink(tmp)
+        for backup, _ in backups:
+            if backup is not None and os.path.exists(backup):
+                os.unlink(backup)
+
+
+def _backup(path: Path) -> str | None:
+    """A hard link (or, where links are not allowed, a copy) of ``path`` beside it; None if absent."""
+    if not path.exists():
+        return None
+    fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".bak")
+    os.close(fd)
+    os.unlink(name)
+    try:
+        os.link(path, name)
+    except OSError:
+        import shutil
+
+        shutil.copy2(path, name)
+    return name

@@ -17,7 +17,7 @@ import numpy.typing as npt
 from numpy.typing import NDArray
 
 from .lie import rot_z, rotation_angle, se3_inv, se3_log
-from .task import Task
+from .task import MAX_LINES, Task, TaskError
 from .trajectory_generator import Segment, plan_segments, segment_steps
 from .youbot import (
     ARM_BASE_Z,
@@ -39,17 +39,20 @@ __all__ = [
     "grasp_transforms",
     "choose_symmetric",
     "settle_time",
-    "error_envelope",
+    "error_response",
     "planar_arm_ik",
     "nominal_posture",
     "Plan",
     "plan_task",
-    "SETTLE_ERROR",
+    "CONVERGED",
+    "SETTLE_FACTOR",
 ]
 
-#: Segment 1 is made long enough for the initial error to decay to this norm (100× below the 1e-3
-#: that counts as converged), so the error is gone well before the gripper reaches the cube.
-SETTLE_ERROR = 1e-5
+#: |X_err| below this counts as converged (the course's "very little error").
+CONVERGED = 1e-3
+#: Segment 1 lasts at least this many times as long as the feedback needs to bring |X_err| below
+#: CONVERGED, so the error is gone by about halfway through it, well before the grasp.
+SETTLE_FACTOR = 2.0
 #: ... but never longer than this [s]: a slower controller is the user's choice and shows in X_err.
 MAX_SETTLE = 60.0
 
@@ -107,53 +110,68 @@ def choose_symmetric(
     return best, best_j
 
 
-def error_envelope(kp: float, ki: float, t: float) -> float:
-    """Bound on |e(t)|/|e(0)| for one axis of PI feedback, ``ė = -kp e - ki ∫e`` from ∫e(0) = 0.
+def _gain_modes(Kp: NDArray[np.float64], Ki: NDArray[np.float64]) -> list[tuple[float, float]]:
+    """(kp, ki) of each independent axis of ``ė = -Kp e - Ki ∫e``.
 
-    Differentiating gives ``ë + kp ė + ki e = 0`` with ``ė(0) = -kp e(0)``.  With roots
-    ``-s1, -s2`` (overdamped) the solution is ``A e^{-s1 t} + B e^{-s2 t}``, ``A = -s1/(s2 - s1)``,
-    ``B = s2/(s2 - s1)``; critically damped ``(1 - σt) e^{-σt}``; underdamped (``-σ ± iω``)
-    ``e^{-σt}(cos ωt - (σ/ω) sin ωt)``, whose envelope is ``√(1 + σ²/ω²) e^{-σt}``.
+    Diagonal gains: their diagonals.  Commuting symmetric gains: the eigenvalues in a common
+    eigenbasis.  Otherwise (no common basis) every pairing of the extreme eigenvalues, which brackets
+    the slowest behaviour.
     """
-    if ki <= 0.0:
-        return math.exp(-kp * t)
-    disc = kp * kp - 4.0 * ki
-    if disc > 1e-12:
-        r = math.sqrt(disc)
-        s1, s2 = (kp - r) / 2.0, (kp + r) / 2.0
-        return (s1 * math.exp(-s1 * t) + s2 * math.exp(-s2 * t)) / (s2 - s1)
-    sigma = kp / 2.0
-    if disc >= -1e-12:
-        return (1.0 + sigma * t) * math.exp(-sigma * t)
-    omega = math.sqrt(-disc) / 2.0
-    return math.sqrt(1.0 + (sigma / omega) ** 2) * math.exp(-sigma * t)
+    if np.array_equal(Kp, np.diag(np.diag(Kp))) and np.array_equal(Ki, np.diag(np.diag(Ki))):
+        return list(zip(np.diag(Kp).tolist(), np.diag(Ki).tolist()))
+    lam, U = np.linalg.eigh(Kp)
+    Ki_u = U.T @ Ki @ U
+    if np.abs(Ki_u - np.diag(np.diag(Ki_u))).max() <= 1e-9 * max(1.0, np.abs(Ki).max()):
+        return list(zip(lam.tolist(), np.diag(Ki_u).tolist()))
+    mu = np.linalg.eigvalsh(Ki)
+    return [(float(a), float(b)) for a in (lam.min(), lam.max()) for b in (mu.min(), mu.max())]
 
 
-def settle_time(Kp: NDArray[np.float64], Ki: NDArray[np.float64], initial_error: float) -> float:
-    """Time [s] for PI feedback to shrink an error of norm ``initial_error`` below ``SETTLE_ERROR``.
+def error_response(kp: float, ki: float, t_end: float = MAX_SETTLE, h: float = 0.01) -> NDArray[np.float64]:
+    """|e(t)| / |e(0)| on t = 0, h, 2h, ... for one axis of PI feedback, ``ė = -kp e - ki ∫e``.
 
-    Uses ``error_envelope`` of the slowest axis (diagonal gains; the linearised error dynamics of
-    Eq. 13.37 are exactly ``ė = -Kp e - Ki ∫e`` when the twist is tracked).  Returns 0 when there is
-    no feedback or the error is already small, and at most ``MAX_SETTLE``.
+    The state (e, ∫e) evolves by the exact transition matrix Φ = exp(A h) of
+    ``A = [[-kp, -ki], [1, 0]]`` from (1, 0): the linearised error dynamics of Eq. 13.37 when the
+    commanded twist is achieved.  Exact for every damping (no closed-form case split to blow up
+    near critical damping).
     """
-    if initial_error <= SETTLE_ERROR:
-        return 0.0
-    ratio = SETTLE_ERROR / initial_error
+    A = np.array([[-kp, -ki], [1.0, 0.0]]) * h
+    Phi, term = np.eye(2), np.eye(2)
+    for n in range(1, 30):  # ‖A h‖ <= 1 for validated gains: 30 Taylor terms are exact to 1e-30
+        term = term @ A / n
+        Phi = Phi + term
+    n_steps = int(round(t_end / h))
+    out = np.empty(n_steps + 1)
+    x = np.array([1.0, 0.0])
+    out[0] = 1.0
+    for i in range(1, n_steps + 1):
+        x = Phi @ x
+        out[i] = abs(x[0])
+    return out
+
+
+def settle_time(Kp: NDArray[np.float64], Ki: NDArray[np.float64], initial_error: float) -> tuple[float, bool]:
+    """Minimum duration [s] of segment 1 for the feedback to remove an initial error of that norm.
+
+    ``SETTLE_FACTOR`` times the first time after which the error of every fed-back axis stays below
+    ``CONVERGED`` for good (the supremum of ``error_response`` over all later times).  Axes without
+    proportional feedback are skipped (nothing would make them converge), so pure feedforward gives
+    0.  Returns (time, capped) with capped True when even ``MAX_SETTLE`` is not enough.
+    """
+    if initial_error <= CONVERGED:
+        return 0.0, False
+    ratio = CONVERGED / initial_error
     worst = 0.0
-    for kp, ki in zip(np.diag(Kp).tolist(), np.diag(Ki).tolist()):
-        if kp <= 1e-9 and ki <= 1e-9:
-            return 0.0  # feedforward only on this axis: no time makes it converge
-        if kp <= 1e-9 or error_envelope(kp, ki, MAX_SETTLE) > ratio:
-            return MAX_SETTLE  # pure I (undamped) or too slow
-        lo, hi = 0.0, MAX_SETTLE
-        for _ in range(60):  # bisection on the monotone envelope bound
-            mid = 0.5 * (lo + hi)
-            if error_envelope(kp, ki, mid) > ratio:
-                lo = mid
-            else:
-                hi = mid
-        worst = max(worst, hi)
-    return worst
+    h = 0.01
+    for kp, ki in sorted(set(_gain_modes(Kp, Ki))):
+        if kp <= 1e-9:
+            continue
+        tail = np.maximum.accumulate(error_response(kp, max(ki, 0.0), MAX_SETTLE / SETTLE_FACTOR, h)[::-1])[::-1]
+        below = np.flatnonzero(tail <= ratio)
+        if len(below) == 0:
+            return MAX_SETTLE, True
+        worst = max(worst, SETTLE_FACTOR * below[0] * h)
+    return min(worst, MAX_SETTLE), False
 
 
 def planar_arm_ik(radius: float, height: float, pitch: float) -> NDArray[np.float64] | None:
@@ -188,9 +206,10 @@ def nominal_posture(
 
     {e} at the grasp pitch, halfway between the grasp and standoff heights, at the reach (distance
     ahead of J1) that maximises the smallest distance of J2..J4 to their limits at both the grasp
-    and the standoff height.  The base then parks so that the cube lies at that reach.
+    and the standoff height.  The base then parks so that the cube lies at that reach.  Raises
+    ``TaskError`` (``trajectory.grasp_pitch``) when no reach keeps both postures within the limits.
     """
-    lim = limits if limits is not None else DEFAULT_JOINT_LIMITS
+    lim = limits if limits is not None else DEFAULT_JOINT_LIMITS  # off: still choose away from them
     low = CUBE_SIZE / 2 + grasp_height
     high = low + standoff_height
     best, best_margin = None, -math.inf
@@ -204,8 +223,13 @@ def nominal_posture(
             margin = min(margin, float(np.min(th[1:4] - lim.lower[1:4])), float(np.min(lim.upper[1:4] - th[1:4])))
         if margin > best_margin:
             best, best_margin = float(radius), margin
-    if best is None:
-        raise ValueError("no reach puts the gripper at the grasp height")  # pitch is validated
+    if best is None or (limits is not None and best_margin < 0.0):
+        where = "within the joint limits" if limits is not None else "at all"
+        raise TaskError(
+            "trajectory.grasp_pitch",
+            f"at {math.degrees(pitch):.0f}° the arm cannot reach the grasp and standoff heights {where} "
+            f"(best margin {best_margin:.2f} rad); pitches of 150-180° work with the default limits",
+        )
     th = planar_arm_ik(best, 0.5 * (low + high), pitch)
     assert th is not None
     return th
@@ -222,8 +246,10 @@ class Plan(NamedTuple):
     pick_symmetry: int  #: j of Rz(jπ/2) chosen at the pick
     place_symmetry: int
     initial_error: NDArray[np.float64]  #: X_err at t = 0, (ω, v)
-    settle: float  #: minimum segment-1 duration for convergence [s]
+    settle: float  #: minimum segment-1 duration for convergence [s] (the task's, or settle_time's)
     posture: NDArray[np.float64]  #: nominal arm posture (J1..J5) of the null-space term
+    motion_time: float = 0.0  #: segment 1's duration from the reference speeds alone [s]
+    settle_capped: bool = False  #: the feedback needs more than MAX_SETTLE
 
 
 def plan_task(task: Task) -> Plan:
@@ -236,7 +262,11 @@ def plan_task(task: Task) -> Plan:
         Tsc1, j1 = choose_symmetric(Tsc0 @ grasp, Tsc1, grasp)
     X0 = end_effector_pose(task.robot_initial)
     e0 = se3_log(se3_inv(X0) @ task.Tse_initial)
-    settle = task.settle if task.settle is not None else settle_time(task.Kp, task.Ki, float(np.linalg.norm(e0)))
+    capped = False
+    if task.settle is not None:
+        settle = task.settle
+    else:
+        settle, capped = settle_time(task.Kp, task.Ki, float(np.linalg.norm(e0)))
     auto1 = segment_steps(
         task.Tse_initial, Tsc0 @ standoff, task.max_linear_speed, task.max_angular_speed,
         method=task.method, time_scaling=task.time_scaling,
@@ -250,5 +280,9 @@ def plan_task(task: Task) -> Plan:
         hold_lines=task.gripper_lines,
         durations=[max(auto1, settle)] + [None] * 7,
     )
+    lines = sum(seg.steps for seg in segments) + 1
+    if lines > MAX_LINES:
+        raise TaskError("cube", f"the reference would be {lines:,} lines ({lines / 100:,.0f} s) long: more than "
+                        f"{MAX_LINES:,}; bring the cube, its goal and the robot closer or raise the speeds")
     posture = nominal_posture(task.grasp_pitch, task.grasp_height, task.standoff_height, task.joint_limits)
-    return Plan(segments, Tsc0, Tsc1, grasp, standoff, j0, j1, e0, settle, posture)
+    return Plan(segments, Tsc0, Tsc1, grasp, standoff, j0, j1, e0, settle, posture, auto1, capped)

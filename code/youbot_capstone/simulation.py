@@ -39,7 +39,9 @@ class Result:
     reference: NDArray[np.float64]  #: (N, 13) reference rows at 100·k Hz
     configs: NDArray[np.float64]  #: (M, 13) CSV rows, one per 0.01 s
     xerr: NDArray[np.float64]  #: (M, 6) X_err (ω, v) at each CSV line
-    speeds: NDArray[np.float64]  #: (M-1, 9) wheel/joint speeds applied from each line to the next
+    #: (M-1, 9) wheel/joint speeds of the last control step before each line (with k > 1 the speeds
+    #: change k times between lines; the CSV holds the resulting configurations)
+    speeds: NDArray[np.float64]
     limited_steps: int = 0  #: control steps in which a joint-limit column was zeroed
     scaled_steps: int = 0  #: control steps whose speeds were scaled down to the limits
     elapsed: float = 0.0  #: wall time of the control loop [s]

@@ -8,14 +8,15 @@ exits 2.  See README.md "Task files" for the full key list; ``TASK_KEYS`` below 
 from __future__ import annotations
 
 import math
+import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import tomllib
 from numpy.typing import NDArray
 
+from .collision import min_clearance
 from .feedback_control import SV_TOLERANCE
 from .trajectory_generator import MAX_ANGULAR_SPEED, MAX_LINEAR_SPEED
 from .youbot import (
@@ -34,8 +35,16 @@ TASK_FILE = "task.toml"
 #: The course's initial reference configuration of {e}.
 COURSE_TSE_INITIAL = [[0.0, 0.0, 1.0, 0.0], [0.0, 1.0, 0.0, 0.0], [-1.0, 0.0, 0.0, 0.5], [0.0, 0.0, 0.0, 1.0]]
 
-#: Default actual start: {e} 0.33 m and 56° from COURSE_TSE_INITIAL, every joint inside its limits.
+#: Default actual start: {e} 0.46 m and 45° from COURSE_TSE_INITIAL, every joint inside its limits.
 DEFAULT_ROBOT_INITIAL = [0.5, -0.2, 0.1, 0.0, -0.3, -0.6, -1.3, 0.2, 0.0, 0.0, 0.0, 0.0, 0.0]
+
+#: Ranges of the numbers a task may hold: beyond them the task is not "reasonable" and the run would
+#: overflow, take hours or give nonsense (cube 20 m away: ~10,000 CSV lines already).
+MAX_DISTANCE = 20.0  # [m] |x|, |y| of the cube, the robot and Tse_initial
+MAX_ANGLE = 1000.0  # [rad] |θ| of the cube, |φ| and |J| of the robot
+MAX_WHEEL_ANGLE = 1e6  # [rad] wheel angles accumulate, but 1e6 rad keeps 1e-8 rad of float precision
+MAX_LINES = 200_000  # CSV lines (2,000 s) a reference may have
+MAX_GAIN_STEP = 0.5  # largest eigenvalue of Kp (and of Ki) times the control step Δt = 0.01/k
 
 #: Every key the task file may contain, with its default.  Sections are TOML tables.
 TASK_KEYS: dict[str, dict[str, Any]] = {
@@ -150,12 +159,18 @@ def _number(v: Any, name: str, *, lo: float | None = None, hi: float | None = No
     return x
 
 
-def _vector(v: Any, name: str, lengths: tuple[int, ...]) -> NDArray[np.float64]:
+def _vector(v: Any, name: str, lengths: tuple[int, ...], bounds: list[float] | None = None) -> NDArray[np.float64]:
+    """A list of numbers; ``bounds[i]`` (if given) is the largest |value| entry i may have."""
     if not isinstance(v, list):
         raise TaskError(name, f"must be a list of {_lengths(lengths)} numbers, not {_describe(v)}")
     if len(v) not in lengths:
         raise TaskError(name, f"must have {_lengths(lengths)} values, got {len(v)}")
-    return np.array([_number(x, f"{name}[{i}]") for i, x in enumerate(v)])
+    out = np.array([_number(x, f"{name}[{i}]") for i, x in enumerate(v)])
+    if bounds is not None:
+        for i, (x, b) in enumerate(zip(out, bounds)):
+            if abs(x) > b:
+                raise TaskError(f"{name}[{i}]", f"{x:g} is out of range (|value| <= {b:g})")
+    return out
 
 
 def _lengths(lengths: tuple[int, ...]) -> str:
@@ -286,19 +301,25 @@ def parse_task(data: dict[str, Any], *, source: str = "<dict>", text: str = "") 
     if not isinstance(description, str):
         raise TaskError("description", "must be a string")
 
-    cube_initial = _vector(get("cube", "initial"), "cube.initial", (3,))
-    cube_goal = _vector(get("cube", "goal"), "cube.goal", (3,))
+    cube_bounds = [MAX_DISTANCE, MAX_DISTANCE, MAX_ANGLE]
+    cube_initial = _vector(get("cube", "initial"), "cube.initial", (3,), cube_bounds)
+    cube_goal = _vector(get("cube", "goal"), "cube.goal", (3,), cube_bounds)
 
-    robot = _vector(get("robot", "initial"), "robot.initial", (12, 13))
+    robot = _vector(get("robot", "initial"), "robot.initial", (12, 13),
+                    [MAX_ANGLE, MAX_DISTANCE, MAX_DISTANCE] + [MAX_ANGLE] * 5 + [MAX_WHEEL_ANGLE] * 4 + [1.0])
     if len(robot) == 12:
         robot = np.append(robot, 0.0)
     if robot[12] not in (0.0, 1.0):
         raise TaskError("robot.initial[12]", "the gripper state must be 0 (open) or 1 (closed)")
 
     Tse_initial = _rigid_transform(get("trajectory", "Tse_initial"), "trajectory.Tse_initial")
+    for i, b in enumerate((MAX_DISTANCE, MAX_DISTANCE, 5.0)):
+        if abs(Tse_initial[i, 3]) > b:
+            raise TaskError("trajectory.Tse_initial", f"the position's {'xyz'[i]} = {Tse_initial[i, 3]:g} m is out "
+                            f"of range (|value| <= {b:g} m)")
     k = _int(get("trajectory", "k"), "trajectory.k", lo=1, hi=100)
-    v_max = _number(get("trajectory", "max_linear_speed"), "trajectory.max_linear_speed", lo=0.0, lo_open=True)
-    w_max = _number(get("trajectory", "max_angular_speed"), "trajectory.max_angular_speed", lo=0.0, lo_open=True)
+    v_max = _number(get("trajectory", "max_linear_speed"), "trajectory.max_linear_speed", lo=0.01, hi=5.0)
+    w_max = _number(get("trajectory", "max_angular_speed"), "trajectory.max_angular_speed", lo=0.01, hi=10.0)
     method = _choice(get("trajectory", "method"), "trajectory.method", ("cartesian", "screw"))
     scaling = _choice(get("trajectory", "time_scaling"), "trajectory.time_scaling", (3, 5))
     gripper_lines = _int(get("trajectory", "gripper_lines"), "trajectory.gripper_lines", lo=63, hi=1000)
@@ -316,9 +337,15 @@ def parse_task(data: dict[str, Any], *, source: str = "<dict>", text: str = "") 
 
     Kp = _gain(get("controller", "Kp"), "controller.Kp")
     Ki = _gain(get("controller", "Ki"), "controller.Ki")
-    tol = _number(get("controller", "sv_tolerance"), "controller.sv_tolerance", lo=0.0, hi=0.1)
-    wheel_w = _number(get("controller", "wheel_weight"), "controller.wheel_weight", lo=0.0, lo_open=True)
-    joint_w = _number(get("controller", "joint_weight"), "controller.joint_weight", lo=0.0, lo_open=True)
+    dt = 0.01 / k
+    for K, name in ((Kp, "controller.Kp"), (Ki, "controller.Ki")):
+        top = float(np.linalg.eigvalsh(K).max())
+        if top * dt > MAX_GAIN_STEP:
+            raise TaskError(name, f"too large for the control step: {top:g} × Δt = {top * dt:g} > {MAX_GAIN_STEP} "
+                            f"makes the discrete loop ring or diverge (lower it or raise trajectory.k)")
+    tol = _number(get("controller", "sv_tolerance"), "controller.sv_tolerance", lo=1e-9, hi=0.1)
+    wheel_w = _number(get("controller", "wheel_weight"), "controller.wheel_weight", lo=1e-6, hi=1e6)
+    joint_w = _number(get("controller", "joint_weight"), "controller.joint_weight", lo=1e-6, hi=1e6)
     posture = _number(get("controller", "posture_gain"), "controller.posture_gain", lo=0.0, hi=50.0)
     base_still = _bool(get("controller", "base_still"), "controller.base_still")
 
@@ -326,12 +353,12 @@ def parse_task(data: dict[str, Any], *, source: str = "<dict>", text: str = "") 
     lower, upper = np.empty(5), np.empty(5)
     for j in range(5):
         name = f"limits.J{j + 1}"
-        lo_hi = _vector(get("limits", f"J{j + 1}"), name, (2,))
+        lo_hi = _vector(get("limits", f"J{j + 1}"), name, (2,), [MAX_ANGLE, MAX_ANGLE])
         if lo_hi[0] >= lo_hi[1]:
             raise TaskError(name, "needs [lower, upper] with lower < upper")
         lower[j], upper[j] = lo_hi
-    max_wheel = _number(get("limits", "max_wheel_speed"), "limits.max_wheel_speed", lo=0.0, lo_open=True)
-    max_joint = _number(get("limits", "max_joint_speed"), "limits.max_joint_speed", lo=0.0, lo_open=True)
+    max_wheel = _number(get("limits", "max_wheel_speed"), "limits.max_wheel_speed", lo=0.0, lo_open=True, hi=1e4)
+    max_joint = _number(get("limits", "max_joint_speed"), "limits.max_joint_speed", lo=0.0, lo_open=True, hi=1e3)
 
     task = Task(
         cube_initial=cube_initial,
@@ -383,6 +410,10 @@ def check_feasible(task: Task) -> None:
     start = end_effector_pose(task.robot_initial)
     if start[2, 3] < MIN_E_HEIGHT:
         raise TaskError("robot.initial", f"the arm puts {{e}} {start[2, 3]:.3f} m high: into the floor")
+    clearance = float(min_clearance(task.robot_initial[3:8])[0])
+    if clearance < 0.0:
+        raise TaskError("robot.initial", f"the arm starts inside the chassis or itself (capsule model: "
+                        f"{1000 * clearance:.0f} mm of overlap)")
     if task.joint_limits is not None:
         th = task.robot_initial[3:8]
         for j in range(5):

@@ -12,17 +12,19 @@ Example::
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
+from ..outputs import CSV_NAME
 from ..task import TaskError, load_task, task_path
-from .replay import CsvError, read_csv, replay
+from .replay import CsvError, read_csv, replay, validate_configs
 from .scene import MissingSimDependency, import_mujoco, substeps_per_line
 from .video import import_imageio, render_video
 
 __all__ = ["add_replay_arguments", "run_replay", "main", "CSV_FILE"]
 
-CSV_FILE = "youbot.csv"  #: the CSV a TASK folder holds, played when --csv is not given
+CSV_FILE = CSV_NAME  #: the CSV a TASK folder holds, played when --csv is not given
 EXIT_OK, EXIT_MISSED, EXIT_USAGE = 0, 1, 2
 
 
@@ -84,12 +86,18 @@ def run_replay(args: argparse.Namespace) -> int:
         substeps_per_line(args.timestep)
     except ValueError as exc:
         return _fail(f"--timestep: {exc}")
+    try:
+        configs = validate_configs(configs)
+    except CsvError as exc:
+        return _fail(f"{csv_path}: {exc}")
     video = args.video
     if video is not None:
         if video.suffix.lower() != ".mp4":
             return _fail(f"--video: {video} must end in .mp4")
         if not video.parent.is_dir():
             return _fail(f"--video: no folder {video.parent} to write {video.name} into")
+        if video.is_dir():
+            return _fail(f"--video: {video} is a folder")
     still = None
     if args.still is not None:
         seconds, _, name = args.still.partition(":")
@@ -97,8 +105,12 @@ def run_replay(args: argparse.Namespace) -> int:
             still = (float(seconds), Path(name))
         except ValueError:
             return _fail(f"--still: {args.still!r} is not SECONDS:FILE.png")
+        if not (math.isfinite(still[0]) and still[0] >= 0.0):
+            return _fail(f"--still: the time must be a number of seconds >= 0, not {seconds}")
         if video is None or not name.lower().endswith(".png") or not still[1].parent.is_dir():
             return _fail("--still: needs --video and SECONDS:FILE.png in an existing folder")
+        if still[1].is_dir():
+            return _fail(f"--still: {still[1]} is a folder")
     try:
         import_mujoco()
         if video is not None:

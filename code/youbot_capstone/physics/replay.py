@@ -26,7 +26,9 @@ import numpy as np
 import numpy.typing as npt
 from numpy.typing import NDArray
 
-from ..outputs import MIN_CSV_LINES, read_csv
+from ..check import wrap_quarter_turn
+from ..lie import rotation_angle
+from ..outputs import CSV_BOUNDS, MIN_CSV_LINES, read_csv
 from ..outputs import CSVError as CsvError
 from ..youbot import CUBE_SIZE, DT
 from .scene import (
@@ -82,6 +84,11 @@ def validate_configs(configs: npt.ArrayLike) -> NDArray[np.float64]:
     if odd.any():
         i = int(np.flatnonzero(odd)[0])
         raise CsvError(f"configs: row {i + 1}: the gripper state must be 0 or 1, got {grip[i]:g}")
+    big = np.abs(c[:, :12]) > CSV_BOUNDS
+    if big.any():
+        i, j = np.argwhere(big)[0]
+        raise CsvError(f"configs: row {i + 1} column {j + 1} is {c[i, j]:g}: out of range "
+                       f"(|value| <= {CSV_BOUNDS[j]:g})")
     return c
 
 
@@ -205,8 +212,7 @@ def yaw_error(theta: float, goal: float) -> float:
     Example Input: ``yaw_error(math.pi / 2 + 0.1, 0.0)``
     Output: ``0.1``
     """
-    d = (theta - goal) % (math.pi / 2)
-    return min(d, math.pi / 2 - d)
+    return wrap_quarter_turn(theta - goal)
 
 
 def _cube_yaw_tilt(R: NDArray[np.float64]) -> tuple[float, float]:
@@ -215,10 +221,6 @@ def _cube_yaw_tilt(R: NDArray[np.float64]) -> tuple[float, float]:
     tilt = math.acos(min(1.0, abs(float(R[2, k]))))
     j = 0 if k != 0 else 1  # a horizontal edge: x when z (or y) is up
     return math.atan2(R[1, j], R[0, j]), tilt
-
-
-def _rotation_angle(R: NDArray[np.float64]) -> float:
-    return math.acos(max(-1.0, min(1.0, (float(np.trace(R)) - 1.0) / 2.0)))
 
 
 class Player:
@@ -492,7 +494,7 @@ class Player:
                 out["grasp_opening_m"] = float(tr.opening[ref])
             sel = np.flatnonzero(held[ref:b]) + ref
             drift = np.linalg.norm(p_e[sel] - p_e[ref], axis=1).max()
-            turn = max(_rotation_angle(R_e[ref].T @ R_e[j]) for j in sel)
+            turn = max(rotation_angle(R_e[ref].T @ R_e[j]) for j in sel)
             out["max_slip_m"] = max(out["max_slip_m"], float(drift))
             out["max_slip_rad"] = max(out["max_slip_rad"], float(turn))
         return out
@@ -519,7 +521,7 @@ def replay(
     settle : float
         How long the robot holds still after the last line before the verdict [s].
     params : PhysicsParameters, optional
-        Physical parameters (defaults: README.md in this folder).
+        Physical parameters (defaults and why: the main README.md, "Physical parameters, and why").
 
     Returns
     -------

@@ -98,7 +98,7 @@ class MissingSimDependency(ImportError):
 
 @dataclass(frozen=True)
 class PhysicsParameters:
-    """Every physical number of the scene.  README.md in this folder explains each choice.
+    """Every physical number of the scene; the main README.md ("Physical parameters, and why") explains each.
 
     Masses in kg, lengths in m, forces in N, times in s.  Friction coefficients are MuJoCo's: a
     contact uses the larger coefficient of its two geoms (CoppeliaSim multiplies them instead).
@@ -146,6 +146,10 @@ def import_mujoco() -> ModuleType:
         raise MissingSimDependency(INSTALL_HINT) from exc
 
 
+#: More physics steps per CSV line than this would only cost time (0.1 ms already agrees with 2 ms).
+MAX_SUBSTEPS = 100
+
+
 def substeps_per_line(timestep: float) -> int:
     """Physics steps per CSV line (0.01 s) for ``timestep`` [s]; must divide 0.01 into >= 5 steps.
 
@@ -154,10 +158,10 @@ def substeps_per_line(timestep: float) -> int:
     """
     if not (isinstance(timestep, (int, float)) and math.isfinite(timestep) and timestep > 0.0):
         raise ValueError(f"timestep must be a positive number of seconds, got {timestep!r}")
-    n = round(DT / timestep)
-    if n < 5 or abs(n * timestep - DT) > 1e-9 * DT:
+    n = round(DT / timestep) if timestep >= DT / MAX_SUBSTEPS else MAX_SUBSTEPS + 1
+    if n < 5 or n > MAX_SUBSTEPS or abs(n * timestep - DT) > 1e-9 * DT:
         raise ValueError(
-            f"timestep must divide the 0.01 s CSV line into 5 or more equal steps "
+            f"timestep must divide the 0.01 s CSV line into 5 to {MAX_SUBSTEPS} equal steps "
             f"(0.002, 0.001, 0.0005, ...), got {timestep:g}"
         )
     return n

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from ..outputs import write_files
 from ..youbot import DT
 from .replay import SETTLE, Player, ReplayResult, validate_configs
 from .scene import MissingSimDependency, PhysicsParameters
@@ -84,16 +85,6 @@ class _ProgressBar:
         if self.enabled and self.tty:
             sys.stderr.write("\n")
             sys.stderr.flush()
-
-
-def _write_png(iio: Any, path: Path, frame: np.ndarray) -> None:
-    tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.png")
-    try:
-        iio.imwrite(tmp, frame, format="PNG")
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
 
 
 def render_video(
@@ -183,7 +174,7 @@ def render_video(
             ffmpeg_log_level="error",
         )
         still_frame = None if still is None else min(len(lines) - 1, max(0, round(still[0] * fps)))
-        state = {"frames": 0, "lookat": None, "distance": None}
+        state: dict[str, Any] = {"frames": 0, "lookat": None, "distance": None}
         alpha = 1.0 - math.exp(-1.0 / (fps * CAMERA_LAG))
         idx = player.index
 
@@ -209,7 +200,7 @@ def render_video(
             frame = renderer.render()
             for _ in range(count):
                 if state["frames"] == still_frame:
-                    _write_png(iio, Path(still[1]), frame)
+                    state["still"] = frame.copy()
                 writer.append_data(frame)
                 state["frames"] += 1
             bar.update(state["frames"])
@@ -218,6 +209,10 @@ def render_video(
         writer.close()
         writer = None
         os.replace(tmp, path)
+        if state.get("still") is not None:  # after the video is complete, atomically
+            still_path = Path(still[1])
+            png = iio.imwrite("<bytes>", state["still"], format="PNG")
+            write_files(still_path.parent, {still_path.name: png})
     finally:
         bar.close()
         if writer is not None:
