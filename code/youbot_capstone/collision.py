@@ -21,7 +21,7 @@ import numpy as np
 import numpy.typing as npt
 from numpy.typing import NDArray
 
-from .youbot import ARM_BASE_X, ARM_BASE_Z, CHASSIS_HEIGHT, FINGER_BASE_TO_E, J2_HEIGHT, J2_OFFSET_X, L2, L3, L4
+from .youbot import ARM_BASE_X, ARM_BASE_Z, CHASSIS_HEIGHT, FINGER_BASE_TO_E, J2_HEIGHT, L4, arm_plane
 
 __all__ = ["CHASSIS_BOX", "arm_segments", "clearances", "collides", "min_clearance"]
 
@@ -38,20 +38,15 @@ _SAMPLES = 8
 def arm_segments(theta: npt.ArrayLike) -> dict[str, tuple[NDArray[np.float64], NDArray[np.float64]]]:
     """End points (in {b}) of each capsule's axis for arm angles θ, shape (N, 5) -> each (N, 3)."""
     th = np.atleast_2d(np.asarray(theta, dtype=float))
-    t1, t2, t3, t4 = th[:, 0], th[:, 1], th[:, 2], th[:, 3]
-    a3, a4 = t2 + t3, t2 + t3 + t4
-    c1, s1 = np.cos(t1), np.sin(t1)
+    c1, s1 = np.cos(th[:, 0]), np.sin(th[:, 0])
 
     def point(radial: NDArray[np.float64], up: NDArray[np.float64]) -> NDArray[np.float64]:
         return np.stack((ARM_BASE_X + radial * c1, radial * s1, ARM_BASE_Z + up), axis=1)
 
-    r2, z2 = np.full_like(t1, J2_OFFSET_X), np.full_like(t1, J2_HEIGHT)
-    r3, z3 = r2 - L2 * np.sin(t2), z2 + L2 * np.cos(t2)
-    r4, z4 = r3 - L3 * np.sin(a3), z3 + L3 * np.cos(a3)
-    palm = L4 - FINGER_BASE_TO_E
-    rp, zp = r4 - palm * np.sin(a4), z4 + palm * np.cos(a4)
-    re, ze = r4 - L4 * np.sin(a4), z4 + L4 * np.cos(a4)
-    J2, J3, J4, P, E = point(r2, z2), point(r3, z3), point(r4, z4), point(rp, zp), point(re, ze)
+    c = arm_plane(th)  # J2, J3, J4 and {e}
+    palm = arm_plane(th, along_last=L4 - FINGER_BASE_TO_E)  # the base of the fingers
+    J2, J3, J4 = point(c["r2"], c["z2"]), point(c["r3"], c["z3"]), point(c["r4"], c["z4"])
+    P, E = point(palm["rl"], palm["zl"]), point(c["rl"], c["zl"])
     return {"link2": (J2, J3), "link3": (J3, J4), "link4": (J4, P), "fingers": (P, E)}
 
 

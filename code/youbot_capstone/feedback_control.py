@@ -131,8 +131,6 @@ def feedback_lists(
     Xerr = _se3_log_floats(E)
     new_integral = [a + e * dt for a, e in zip(integral, Xerr)]
     V = _adjoint_apply(E, Vd)  # feedforward [Ad_{X⁻¹X_d}] V_d
-    if Ki is None and Kp is not None and isinstance(Kp[0], float):  # FF + P with a diagonal Kp
-        return [f + k * e for f, k, e in zip(V, Kp, Xerr)], Xerr, new_integral
     V = _add(_add(V, Kp, Xerr), Ki, new_integral)
     return V, Xerr, new_integral
 

@@ -221,15 +221,30 @@ def pose_and_jacobian(config: npt.ArrayLike) -> tuple[NDArray[np.float64], NDArr
     return np.array(T + [[0.0, 0.0, 0.0, 1.0]]), np.array(J).reshape(6, 9)
 
 
+def arm_plane(theta: npt.ArrayLike, along_last: float = L4) -> dict[str, NDArray[np.float64]]:
+    """The planar pitch chain of many arm configurations (N, ≥4 angles J1..J4), vectorised.
+
+    Returns the radial distance ahead of the J1 axis and the height above {0} of J2, J3, J4 and of
+    the point ``along_last`` beyond J4 on the last link ({e} by default), as ``r2, z2, ..., rl, zl``,
+    and the last link's cumulative pitch ``a4`` (shape (N,) each).
+    """
+    th = np.atleast_2d(np.asarray(theta, dtype=float))
+    t2, a3 = th[:, 1], th[:, 1] + th[:, 2]
+    a4 = a3 + th[:, 3]
+    r2, z2 = np.full_like(t2, J2_OFFSET_X), np.full_like(t2, J2_HEIGHT)
+    r3, z3 = r2 - L2 * np.sin(t2), z2 + L2 * np.cos(t2)
+    r4, z4 = r3 - L3 * np.sin(a3), z3 + L3 * np.cos(a3)
+    rl, zl = r4 - along_last * np.sin(a4), z4 + along_last * np.cos(a4)
+    return {"r2": r2, "z2": z2, "r3": r3, "z3": z3, "r4": r4, "z4": z4, "rl": rl, "zl": zl, "a4": a4}
+
+
 def end_effector_poses(configs: npt.ArrayLike) -> NDArray[np.float64]:
     """T_se of many configurations at once: (N, ≥8) -> (N, 4, 4) (vectorised ``end_effector_pose``)."""
     C = np.asarray(configs, dtype=float)
-    phi, x, y, t1, t2, t3, t4, t5 = (C[:, i] for i in range(8))
-    a3 = t2 + t3
-    a4 = a3 + t4
-    s4, c4 = np.sin(a4), np.cos(a4)
-    radius = J2_OFFSET_X - (L2 * np.sin(t2) + L3 * np.sin(a3) + L4 * s4)
-    height = J2_HEIGHT + L2 * np.cos(t2) + L3 * np.cos(a3) + L4 * c4
+    phi, x, y, t1, t5 = C[:, 0], C[:, 1], C[:, 2], C[:, 3], C[:, 7]
+    chain = arm_plane(C[:, 3:7])
+    s4, c4 = np.sin(chain["a4"]), np.cos(chain["a4"])
+    radius, height = chain["rl"], chain["zl"]
     psi = phi + t1
     cp, sp = np.cos(psi), np.sin(psi)
     c5, s5 = np.cos(t5), np.sin(t5)
