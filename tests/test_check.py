@@ -57,14 +57,14 @@ def test_project_rules_give_one_result_per_criterion_and_keep_every_figure(writt
 
 
 def test_messages_are_written_from_the_limit_table(written, monkeypatch):
-    monkeypatch.setitem(PROJECT_LIMITS, "grasp_horizontal", Limit(0.0001, "mm", "within {limit}"))
+    monkeypatch.setitem(PROJECT_LIMITS, "grasp_horizontal", Limit(0.0000001, "mm", "within {limit}"))
     monkeypatch.setitem(PROJECT_LIMITS, "release_yaw", Limit(math.radians(2.5), "°", "within {limit}"))
     v = check_csv(default_task(), written)
-    # 0.16 mm > 0.1 mm: the tightened limit fails, and the message says the new number
+    # 1.2 µm > 0.1 µm: the tightened limit fails, and the message says the new number
     assert not v.ok and v.problems == [v.result("grasp_horizontal").message]
-    assert v.problems[0].endswith("(> 0.1 mm)")
+    assert v.problems[0].endswith("(> 0.0001 mm)")
     assert v.result("release_yaw").message.endswith("(≤ 2.5°)")
-    assert "within 0.1 mm" in thresholds_text("project")
+    assert "within 0.0001 mm" in thresholds_text("project")
 
 
 def test_check_help_is_generated_from_the_same_tables(monkeypatch):

@@ -26,15 +26,18 @@ def test_public_milestone_functions_reproduce_simulate_step_for_step(default_res
     task, r = default_task(), default_result
     T = rows_to_transforms(r.reference)
     weights = [task.wheel_weight] * 4 + [task.joint_weight] * 5
-    config, integral = task.robot_initial[:12].copy(), np.zeros(6)
+    config, integral, speeds = task.robot_initial[:12].copy(), np.zeros(6), np.zeros(9)
     steps = 400
     assert steps <= len(r.configs) - 1
     for i in range(steps):
         fb = feedback_control(end_effector_pose(config), T[i], T[i + 1], task.Kp, task.Ki, 0.01, integral)
         integral = fb.integral
         null = np.concatenate([np.zeros(4), task.posture_gain * (r.plan.posture - config[3:8])])
+        midpoint = config.copy()  # J_e at the step's predicted midpoint: θ + ½ θ̇ Δt with the last step's θ̇
+        midpoint[3:8] += 0.005 * speeds[4:]
         speeds = commanded_speeds(config, fb.V, task.joint_limits, dt=0.01, tolerance=task.sv_tolerance,
-                                  weights=weights, max_speed=task.max_speeds, null_motion=null)
+                                  weights=weights, max_speed=task.max_speeds, null_motion=null,
+                                  jacobian_at=midpoint)
         np.testing.assert_allclose(fb.Xerr, r.xerr[i], rtol=0, atol=1e-12)
         config = next_state(config, speeds, 0.01, task.max_speeds)
         np.testing.assert_allclose(config, r.configs[i + 1, :12], rtol=0, atol=1e-12)
@@ -142,14 +145,14 @@ def test_configuration_targets_pull_the_chassis_in_the_null_space():
     from youbot_capstone.lie import relative_twists
 
     Vd = relative_twists(T, 0.01).tolist()
-    Tl = T.tolist()
+    Tl = T[:, :3].tolist()
     steps = plan2.configuration_targets(1)
     # control step i runs from line i to line i + 1: the segment's steps are a .. b - 1
     assert steps[a - 1] is None and steps[a] is not None and steps[b - 1] is not None and steps[b] is None
-    cfg, integral = task.robot_initial[:12].tolist(), [0.0] * 6
+    cfg, integral, qdot = task.robot_initial[:12].tolist(), [0.0] * 6, None
     errors = []
     for i in range(b):
-        cfg, Xerr, integral, *_ = control_step_floats(c, cfg, Tl[i], Vd[i], integral, steps[i])
+        cfg, Xerr, integral, qdot, *_ = control_step_floats(c, cfg, Tl[i], Vd[i], integral, steps[i], False, qdot)
         errors.append(np.linalg.norm(Xerr))
     # closer to the target (the weighted null-space projection lets the chassis move sideways only as
     # far as the arm, 100 times dearer, can compensate: about 2 cm of the 15 here)

@@ -192,21 +192,36 @@ def test_on_reference_start_puts_e_exactly_at_tse_initial_and_the_log_says_so(tm
 def test_feedforward_only_from_the_exact_start_tracks_the_reference_and_places_the_cube():
     """The page's "Testing feedforward control": Kp = Ki = 0 from {e} exactly on the reference.
 
-    What is left is the Euler step's integration error, first order in Δt: 1.7e-3 at k = 1 (100 Hz
-    control), half that at k = 2; feedback removes it (the page: "should come close")."""
+    What is left is the integration error of the step.  With J_e at each step's predicted midpoint
+    (the default) it is second order in Δt and stays below 1e-4 (2.3e-5 at k = 1, a quarter at k = 2);
+    with the course's J_e at the step's start (``jacobian_at = "start"``, the Euler step) it is first
+    order: 1.7e-3 at k = 1, half that at k = 2.  Feedback removes either (the page: "should come close")."""
     from youbot_capstone.physics.replay import replay
 
-    errors = {}
-    for k in (1, 2):
-        task = parse_task({"robot": {"initial": "on_reference"}, "trajectory": {"k": k},
-                           "controller": {"Kp": 0.0, "Ki": 0.0, "feedforward": True}})
-        result = simulate(task)
-        assert not result.xerr[0].any() or np.abs(result.xerr[0]).max() < 1e-12  # no initial error
-        errors[k] = float(np.linalg.norm(result.xerr, axis=1).max())
-    assert errors[2] < 1e-3 < errors[1] < 2e-3
-    np.testing.assert_allclose(errors[1] / errors[2], 2.0, rtol=0.05)  # first order in Δt
+    errors, results = {}, {}
+    for at in ("midpoint", "start"):
+        for k in (1, 2):
+            task = parse_task({"robot": {"initial": "on_reference"}, "trajectory": {"k": k},
+                               "controller": {"Kp": 0.0, "Ki": 0.0, "feedforward": True, "jacobian_at": at}})
+            result = simulate(task)
+            assert not result.xerr[0].any() or np.abs(result.xerr[0]).max() < 1e-12  # no initial error
+            errors[at, k] = float(np.linalg.norm(result.xerr, axis=1).max())
+            results[at, k] = task, result
+    assert errors["midpoint", 1] < 1e-4 and errors["midpoint", 2] < errors["midpoint", 1]
+    np.testing.assert_allclose(errors["midpoint", 1] / errors["midpoint", 2], 4.0, rtol=0.1)  # second order
+    assert errors["start", 2] < 1e-3 < errors["start", 1] < 2e-3
+    np.testing.assert_allclose(errors["start", 1] / errors["start", 2], 2.0, rtol=0.05)  # first order
+    task, result = results["midpoint", 1]
     physics = replay(task, np.round(result.configs, 8))
     assert physics.success and physics.position_error_m < 0.005
+
+
+def test_jacobian_at_bad_value_is_one_line_exit_2(tmp_path, capsys):
+    (tmp_path / "task.toml").write_text('[controller]\njacobian_at = "end"\n')
+    assert main(["run", str(tmp_path), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: controller.jacobian_at: "), err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["task.toml"]
 
 
 PLAIN_PSEUDOINVERSE = {"joint_weight": 1.0, "posture_gain": 0.0}  # with [limits] joint_limits = false

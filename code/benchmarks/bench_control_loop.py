@@ -90,14 +90,14 @@ def fast_loop(task, clock=time.process_time) -> tuple[float, int, list[float]]:
     plan = plan_task(task)
     c = control_constants(task, plan)
     T = rows_to_transforms(plan.reference(task.k))
-    Vd, Tl = relative_twists(T, c.dt).tolist(), T.tolist()
+    Vd, Tl = relative_twists(T, c.dt).tolist(), T[:, :3].tolist()
     still = plan.base_still_steps(task.k)
     targets = plan.configuration_targets(task.k) or [None] * len(Vd)
-    cfg, integral = task.robot_initial[:12].tolist(), [0.0] * 6
+    cfg, integral, qdot = task.robot_initial[:12].tolist(), [0.0] * 6, None
     lines = []
     t0 = clock()
     for i in range(len(Vd)):
-        cfg, _, integral, _, _, _ = control_step_floats(c, cfg, Tl[i], Vd[i], integral, targets[i], still[i])
+        cfg, _, integral, qdot, _, _ = control_step_floats(c, cfg, Tl[i], Vd[i], integral, targets[i], still[i], qdot)
         lines.append(cfg)
     return clock() - t0, len(Vd), cfg
 

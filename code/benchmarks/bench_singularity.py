@@ -42,13 +42,13 @@ def kernel_seconds(task) -> float:
     plan = plan_task(task)
     c = control_constants(task, plan)
     T = rows_to_transforms(plan.reference(task.k))
-    Vd, Tl = relative_twists(T, c.dt).tolist(), T.tolist()
+    Vd, Tl = relative_twists(T, c.dt).tolist(), T[:, :3].tolist()
     still = plan.base_still_steps(task.k)
     targets = plan.configuration_targets(task.k) or [None] * len(Vd)
-    cfg, integral = task.robot_initial[:12].tolist(), [0.0] * 6
+    cfg, integral, qdot = task.robot_initial[:12].tolist(), [0.0] * 6, None
     t0 = time.process_time()
     for i in range(len(Vd)):
-        cfg, _, integral, _, _, _ = control_step_floats(c, cfg, Tl[i], Vd[i], integral, targets[i], still[i])
+        cfg, _, integral, qdot, _, _ = control_step_floats(c, cfg, Tl[i], Vd[i], integral, targets[i], still[i], qdot)
     return (time.process_time() - t0) / len(Vd)
 
 

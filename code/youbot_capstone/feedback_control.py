@@ -32,7 +32,7 @@ from numpy.typing import NDArray
 
 from .lie import _se3_log_floats, relative_twists
 from .manipulability import singularity_rate, singularity_step
-from .youbot import H0, WHEEL_TO_SPEED, WHEEL_TO_YAW, JointLimits, kinematics_floats, outside_limits_floats
+from .youbot import H0, WHEEL_TO_SPEED, WHEEL_TO_YAW, JointLimits, arm_floats, outside_limits_floats
 
 __all__ = [
     "ControlConstants",
@@ -102,9 +102,16 @@ def gain_diagonal(K: float | npt.ArrayLike) -> NDArray[np.float64] | None:
     return d.copy() if np.array_equal(M, np.diag(d)) else None
 
 
+#: The zero gain, one object: the kernels skip its terms (``Ki is NO_GAIN``).
+NO_GAIN: Gain = ((0.0,) * 6, ())
+
+
 def gain_entries(K: float | npt.ArrayLike) -> Gain:
-    """The ``Gain`` of a scalar, 6-vector or 6×6 gain: ``(diagonal, off-diagonal entries (i, j, K_ij))``."""
+    """The ``Gain`` of a scalar, 6-vector or 6×6 gain: ``(diagonal, off-diagonal entries (i, j, K_ij))``;
+    ``NO_GAIN`` itself for a zero gain."""
     M = gain_matrix(K)
+    if not M.any():
+        return NO_GAIN
     off = M - np.diag(np.diag(M))
     return tuple(np.diag(M).tolist()), tuple((int(i), int(j), float(M[i, j])) for i, j in zip(*np.nonzero(off)))
 
@@ -121,11 +128,11 @@ def feedback_floats(
     dt: float,
     integral: list[float],
 ) -> tuple[list[float], tuple[float, ...], list[float]]:
-    """The kernel of ``feedback_control`` on floats: transforms as nested lists (≥ 3 rows), the
-    feedforward twist ``Vd`` (None: no feedforward term), gains as ``gain_entries``.  Returns
-    ``(V, Xerr, integral)``."""
-    (a00, a01, a02, ax), (a10, a11, a12, ay), (a20, a21, a22, az) = X[:3]
-    (b00, b01, b02, bx), (b10, b11, b12, by), (b20, b21, b22, bz) = Xd[:3]
+    """The kernel of ``feedback_control`` on floats: the top three rows of X and X_d (nested
+    sequences of 4), the feedforward twist ``Vd`` (None: no feedforward term), gains as
+    ``gain_entries``.  Returns ``(V, Xerr, integral)``."""
+    (a00, a01, a02, ax), (a10, a11, a12, ay), (a20, a21, a22, az) = X
+    (b00, b01, b02, bx), (b10, b11, b12, by), (b20, b21, b22, bz) = Xd
     # E = X⁻¹ X_d = [R_Xᵀ R_d, R_Xᵀ (p_d - p_X)]
     dx, dy, dz = bx - ax, by - ay, bz - az
     e00, e01 = a00 * b00 + a10 * b10 + a20 * b20, a00 * b01 + a10 * b11 + a20 * b21
@@ -136,26 +143,32 @@ def feedback_floats(
     e22 = a02 * b02 + a12 * b12 + a22 * b22
     px, py, pz = a00 * dx + a10 * dy + a20 * dz, a01 * dx + a11 * dy + a21 * dz, a02 * dx + a12 * dy + a22 * dz
     Xerr = _se3_log_floats(e00, e01, e02, px, e10, e11, e12, py, e20, e21, e22, pz)
+    e0, e1, e2, e3, e4, e5 = Xerr
+    (p0, p1, p2, p3, p4, p5), p_off = Kp
     if Vd is None:
-        f0 = f1 = f2 = f3 = f4 = f5 = 0.0
-    else:  # feedforward [Ad_E] V_d = (R ω, p × (R ω) + R v)
+        V = [p0 * e0, p1 * e1, p2 * e2, p3 * e3, p4 * e4, p5 * e5]
+    else:  # feedforward [Ad_E] V_d = (R ω, p × (R ω) + R v), plus K_p X_err
         w0, w1, w2, v0, v1, v2 = Vd
         f0, f1, f2 = e00 * w0 + e01 * w1 + e02 * w2, e10 * w0 + e11 * w1 + e12 * w2, e20 * w0 + e21 * w1 + e22 * w2
-        f3 = py * f2 - pz * f1 + e00 * v0 + e01 * v1 + e02 * v2
-        f4 = pz * f0 - px * f2 + e10 * v0 + e11 * v1 + e12 * v2
-        f5 = px * f1 - py * f0 + e20 * v0 + e21 * v1 + e22 * v2
-    e0, e1, e2, e3, e4, e5 = Xerr
+        V = [f0 + p0 * e0, f1 + p1 * e1, f2 + p2 * e2,
+             py * f2 - pz * f1 + e00 * v0 + e01 * v1 + e02 * v2 + p3 * e3,
+             pz * f0 - px * f2 + e10 * v0 + e11 * v1 + e12 * v2 + p4 * e4,
+             px * f1 - py * f0 + e20 * v0 + e21 * v1 + e22 * v2 + p5 * e5]
     i0, i1, i2, i3, i4, i5 = integral
-    i0, i1, i2, i3, i4, i5 = i0 + e0 * dt, i1 + e1 * dt, i2 + e2 * dt, i3 + e3 * dt, i4 + e4 * dt, i5 + e5 * dt
-    (p0, p1, p2, p3, p4, p5), p_off = Kp
-    (k0, k1, k2, k3, k4, k5), k_off = Ki
-    V = [f0 + p0 * e0 + k0 * i0, f1 + p1 * e1 + k1 * i1, f2 + p2 * e2 + k2 * i2,
-         f3 + p3 * e3 + k3 * i3, f4 + p4 * e4 + k4 * i4, f5 + p5 * e5 + k5 * i5]
-    new_integral = [i0, i1, i2, i3, i4, i5]
+    new_integral = [i0 + e0 * dt, i1 + e1 * dt, i2 + e2 * dt, i3 + e3 * dt, i4 + e4 * dt, i5 + e5 * dt]
     for i, j, k in p_off:  # full gains: the off-diagonal part
         V[i] += k * Xerr[j]
-    for i, j, k in k_off:
-        V[i] += k * new_integral[j]
+    if Ki is not NO_GAIN:  # + K_i ∫X_err dt (skipped, not multiplied by zero, for the zero gain)
+        (k0, k1, k2, k3, k4, k5), k_off = Ki
+        i0, i1, i2, i3, i4, i5 = new_integral
+        V[0] += k0 * i0
+        V[1] += k1 * i1
+        V[2] += k2 * i2
+        V[3] += k3 * i3
+        V[4] += k4 * i4
+        V[5] += k5 * i5
+        for i, j, k in k_off:
+            V[i] += k * new_integral[j]
     return V, Xerr, new_integral
 
 
@@ -216,7 +229,7 @@ def feedback_control(
     # the same feedforward computation as the control loop's (which does a whole reference at once)
     Vd = relative_twists(np.stack((Xd_arr, _rows(Xd_next))), dt)[0].tolist() if feedforward else None
     V, Xerr, new_integral = feedback_floats(
-        _rows(X).tolist(), Xd_arr.tolist(), Vd, gain_entries(Kp), gain_entries(Ki), dt, prior
+        _rows(X)[:3].tolist(), Xd_arr[:3].tolist(), Vd, gain_entries(Kp), gain_entries(Ki), dt, prior
     )
     return FeedbackResult(V=np.array(V), Xerr=np.array(Xerr), integral=np.array(new_integral))
 
@@ -246,7 +259,9 @@ class ControlConstants:
     limits (None: off); ``max_speed`` the nine speed limits (None: off); ``posture`` the nominal
     J1..J5 of the null-space term and ``posture_gain`` its gain [1/s] (also the gain toward a
     configuration target; 0: no null motion); ``singularity_gain`` the gain [1/s] of the null-space term
-    that keeps the elbow away from straight (``manipulability``; 0: off).
+    that keeps the elbow away from straight (``manipulability``; 0: off); ``midpoint`` whether the
+    loop evaluates J_e at each step's predicted midpoint (``simulation.control_step_floats``) and
+    ``half_dt`` ½Δt for it; ``max_speed2`` the squared speed limits.
     """
 
     dt: float
@@ -262,6 +277,9 @@ class ControlConstants:
     posture: tuple[float, ...] | None
     posture_gain: float
     singularity_gain: float = 0.0
+    midpoint: bool = True
+    half_dt: float = 0.005
+    max_speed2: tuple[float, ...] | None = None
 
     @classmethod
     def make(
@@ -278,6 +296,7 @@ class ControlConstants:
         posture: npt.ArrayLike | None = None,
         posture_gain: float = 0.0,
         singularity_gain: float = 0.0,
+        midpoint: bool = True,
     ) -> ControlConstants:
         """Build the constants from the public parameters (see ``commanded_speeds``)."""
         S = weight_scale(weights)
@@ -303,6 +322,8 @@ class ControlConstants:
             posture=None if posture is None or posture_gain == 0.0 else tuple(np.asarray(posture, float).tolist()),
             posture_gain=float(posture_gain),
             singularity_gain=float(singularity_gain),
+            midpoint=bool(midpoint), half_dt=0.5 * float(dt),
+            max_speed2=None if speed is None else tuple(m * m for m in speed),
         )
 
 
@@ -391,14 +412,15 @@ def _gram_solve_floats(g: tuple[float, ...], b: list[float], tol2: float, c: lis
                 l34 = (g34 - l32 * g24) / d4
                 d3 = g33 - l31 * g13 - l35 * l35 * d5 - l32 * g23 - l34 * l34 * d4
                 if d3 > 0.0:
+                    r0, r1, r2, r3, r4, r5 = 1.0 / d0, 1.0 / d1, 1.0 / d2, 1.0 / d3, 1.0 / d4, 1.0 / d5
                     # the off-diagonal entries of L⁻¹ (its rows follow the elimination tree 0-2-4-3, 1-5-3)
                     m20, m51, m42 = -l20, -l51, -l42
                     m40, m34 = -l42 * m20, -l34
                     m32, m35 = -(l32 + l34 * m42), -l35
                     m31, m30 = -(l31 + l35 * m51), -(l32 * m20 + l34 * m40)
-                    trace = (1.0 / d0 + 1.0 / d1 + (1.0 + m51 * m51) / d5 + (1.0 + m20 * m20) / d2
-                             + (1.0 + m42 * m42 + m40 * m40) / d4
-                             + (1.0 + m34 * m34 + m32 * m32 + m35 * m35 + m31 * m31 + m30 * m30) / d3)
+                    trace = (r0 + r1 + (1.0 + m51 * m51) * r5 + (1.0 + m20 * m20) * r2
+                             + (1.0 + m42 * m42 + m40 * m40) * r4
+                             + (1.0 + m34 * m34 + m32 * m32 + m35 * m35 + m31 * m31 + m30 * m30) * r3)
                     if trace * tol2 < 1.0:
                         solved = []
                         for rhs in (b,) if c is None else (b, c):  # one or two right-hand sides
@@ -406,11 +428,11 @@ def _gram_solve_floats(g: tuple[float, ...], b: list[float], tol2: float, c: lis
                             z5 = b5 - l51 * b1
                             z2 = b2 - l20 * b0
                             z4 = b4 - l42 * z2
-                            y3 = (b3 - l31 * b1 - l35 * z5 - l32 * z2 - l34 * z4) / d3
-                            y4 = z4 / d4 - l34 * y3
-                            y2 = z2 / d2 - l42 * y4 - l32 * y3
-                            y5 = z5 / d5 - l35 * y3
-                            solved.append([b0 / d0 - l20 * y2, b1 / d1 - l51 * y5 - l31 * y3, y2, y3, y4, y5])
+                            y3 = (b3 - l31 * b1 - l35 * z5 - l32 * z2 - l34 * z4) * r3
+                            y4 = z4 * r4 - l34 * y3
+                            y2 = z2 * r2 - l42 * y4 - l32 * y3
+                            y5 = z5 * r5 - l35 * y3
+                            solved.append([b0 * r0 - l20 * y2, b1 * r1 - l51 * y5 - l31 * y3, y2, y3, y4, y5])
                         return solved[0] if c is None else (solved[0], solved[1])
     G = np.zeros((6, 6))
     G[0, 0], G[1, 1], G[2, 2], G[3, 3], G[4, 4], G[5, 5] = g00, g11, g22, g33, g44, g55
@@ -432,7 +454,7 @@ def speeds_floats(
 ) -> tuple[list[float], bool, bool]:
     """The kernel of ``commanded_speeds``: ``(q̇, limited, scaled)`` for the twist ``V`` (in {e}).
 
-    ``theta`` is J1..J5, ``arm`` from ``youbot.kinematics_floats``, ``null`` the null-space motion
+    ``theta`` is J1..J5, ``arm`` from ``youbot.arm_floats``, ``null`` the null-space motion
     (9 speeds or None), ``base_still`` freezes the four wheels.  ``limited`` says a joint-limit column
     was zeroed, ``scaled`` that the speeds were scaled down to ``c.max_speed``.
 
@@ -531,10 +553,14 @@ def speeds_floats(
             beta = singularity_step(rate, q3, z[6])
             if beta:
                 qdot = [q + beta * zi for q, zi in zip(qdot, z)]
-                _, _, _, _, q1, q2, q3, q4, q5 = qdot
+                u0, u1, u2, u3, q1, q2, q3, q4, q5 = qdot
         if c.max_speed is not None:
-            ratio = max(map(truediv, map(abs, qdot), c.max_speed))
-            if ratio > 1.0:
+            # every |q̇ᵢ| <= its limit mᵢ, tested as q̇ᵢ² <= mᵢ² (rounding is monotonic, so a speed within
+            # its limit always passes; one above it by less than an ulp may pass too)
+            m0, m1, m2, m3, m4, m5, m6, m7, m8 = c.max_speed2
+            if not (q1 * q1 <= m4 and q2 * q2 <= m5 and q3 * q3 <= m6 and q4 * q4 <= m7 and q5 * q5 <= m8
+                    and u0 * u0 <= m0 and u1 * u1 <= m1 and u2 * u2 <= m2 and u3 * u3 <= m3):
+                ratio = max(map(truediv, map(abs, qdot), c.max_speed))  # > 1
                 qdot = [q / ratio for q in qdot]  # scale all alike: the twist keeps its direction
                 _, _, _, _, q1, q2, q3, q4, q5 = qdot
                 scaled = True
@@ -567,6 +593,7 @@ def commanded_speeds(
     max_speed: float | npt.ArrayLike | None = None,
     null_motion: npt.ArrayLike | None = None,
     singularity_gain: float = 0.0,
+    jacobian_at: npt.ArrayLike | None = None,
 ) -> NDArray[np.float64]:
     """Wheel and joint speeds ``(u, θ̇) = J_e⁺(θ) V`` for the end-effector twist ``V``.
 
@@ -596,6 +623,10 @@ def commanded_speeds(
     singularity_gain : float
         Gain [1/s] of the null-space term that keeps the elbow from straightening
         (``manipulability``; 0: off).
+    jacobian_at : array-like, shape (≥ 8,), optional
+        The configuration at which J_e is evaluated (default: ``config``).  The control loop passes
+        the step's predicted midpoint, ``config`` with ``θ + ½ θ̇_prev dt`` (``simulate``); the
+        joint-limit test always starts from ``config``.
 
     Returns
     -------
@@ -609,7 +640,8 @@ def commanded_speeds(
     cfg = np.asarray(config, dtype=float).ravel().tolist()
     c = ControlConstants.make(dt=dt, weights=weights, tolerance=tolerance, joint_limits=joint_limits,
                               max_speed=max_speed, singularity_gain=singularity_gain)
-    _, arm = kinematics_floats(cfg[:8])
+    at = cfg if jacobian_at is None else np.asarray(jacobian_at, dtype=float).ravel().tolist()
+    arm = arm_floats(*at[3:8])
     null = None if null_motion is None else np.asarray(null_motion, dtype=float).reshape(9).tolist()
     q, _, _ = speeds_floats(c, cfg[3:8], arm, np.asarray(V, dtype=float).reshape(6).tolist(), null, False)
     return np.array(q)

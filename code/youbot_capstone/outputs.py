@@ -251,7 +251,8 @@ def log_text(result: Result, verdict: Verdict, command: str, physics: tuple[Any,
         f"cube initial (x, y, θ): {_fmt_vec(task.cube_initial)}   goal: {_fmt_vec(task.cube_goal)}",
         f"robot initial: {_fmt_vec(task.robot_initial)}{_initial_text(task)}",
         f"controller: {controller_name(result)}, Kp = {_gain_text(task.Kp)}, Ki = {_gain_text(task.Ki)}, "
-        f"k = {task.k}",
+        f"k = {task.k}; J_e at each step's "
+        + ("predicted midpoint (second order in Δt)" if task.jacobian_at == "midpoint" else "start (Euler)"),
         f"weights: wheels {task.wheel_weight:g}, joints {task.joint_weight:g}; posture gain "
         f"{task.posture_gain:g} 1/s; singular-value tolerance {task.sv_tolerance:g}",
         "joint limits: "

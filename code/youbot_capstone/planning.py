@@ -342,16 +342,18 @@ class Plan:
         """The (N, 13) reference rows at 100·k Hz (``trajectory_rows``)."""
         return trajectory_rows(self.segments, k)
 
-    def feedforward(self, T: NDArray[np.float64], k: int = 1) -> NDArray[np.float64]:
+    def feedforward(self, T: NDArray[np.float64], k: int = 1, midpoint: bool = False) -> NDArray[np.float64]:
         """The feedforward twist of every control step along the reference poses ``T`` (N, 4, 4):
         ``log(X_d⁻¹ X_d,next)/Δt``, except in segments that know their own (``twists``: a
-        configuration-space segment's planned motion ``J_e(q) q̇``, as for a throw)."""
+        configuration-space segment's planned motion ``J_e(q) q̇``, as for a throw, with J_e where the
+        loop evaluates it: ``midpoint`` as ``ControlConstants.midpoint``)."""
         V = relative_twists(T, DT / k)
-        start = 0
+        start, before = 0, None  # the planned speeds of the step before (a midpoint needs them)
         for seg in self.segments:
             twists = getattr(seg, "twists", None)
             if twists is not None:
-                V[start : start + seg.steps * k] = twists(k)
+                V[start : start + seg.steps * k] = twists(k, midpoint, before)
+            before = seg.last_speeds() if twists is not None else None
             start += seg.steps * k
         return V
 

@@ -28,7 +28,7 @@ from .next_state import next_state_floats
 from .planning import Plan, plan_task
 from .task import Task
 from .trajectory_generator import rows_to_transforms, trajectory_rows
-from .youbot import DT, end_effector_pose, kinematics_floats
+from .youbot import DT, arm_floats, end_effector_pose, pose_floats
 
 __all__ = ["Result", "simulate", "reference_of", "control_constants", "control_step_floats"]
 
@@ -81,6 +81,7 @@ def control_constants(task: Task, plan: Plan) -> ControlConstants:
         posture=plan.posture,
         posture_gain=task.posture_gain,
         singularity_gain=task.singularity_gain,
+        midpoint=task.jacobian_at == "midpoint",
     )
 
 
@@ -92,6 +93,7 @@ def control_step_floats(
     integral: list[float],
     target: list[float] | None = None,
     base_still: bool = False,
+    rate: list[float] | None = None,
 ) -> tuple[list[float], tuple[float, ...], list[float], list[float], bool, bool]:
     """One control step on plain floats: the kernel the loop runs, and the only one.
 
@@ -99,11 +101,11 @@ def control_step_floats(
     ------
     c : ControlConstants
         The fixed inputs (gains, feedforward on/off, weights, tolerance, joint and speed limits,
-        nominal posture and its gain, the step Δt), built once per run.
+        nominal posture and its gain, where J_e is evaluated, the step Δt), built once per run.
     cfg : 12 floats
         The configuration (φ, x, y, J1..J5, W1..W4) at the start of the step.
-    Xd : 3 (or 4) rows of 4 floats
-        The reference pose X_d at the start of the step.
+    Xd : 3 rows of 4 floats
+        The reference pose X_d at the start of the step (its top three rows).
     Vd : 6 floats or None
         The feedforward twist ``log(X_d⁻¹ X_d,next)/Δt`` (``lie.relative_twists``); ignored (no
         feedforward term) when ``c.feedforward`` is False.
@@ -116,19 +118,33 @@ def control_step_floats(
         (e.g. a manipulability gradient) belong in ``null_motion_floats``, not in a second loop.
     base_still : bool
         Freeze the wheels for this step.
+    rate : 9 floats or None
+        The speeds of the step before (None for the first).  With ``c.midpoint`` the Jacobian is
+        evaluated at the step's predicted midpoint ``θ + ½ θ̇ Δt`` instead of at θ: the joints then
+        move so that the end effector's twist over the step is right to second order in Δt (the
+        midpoint rule), where J_e(θ) of the start is right to first order only (the Euler step).
 
     Returns ``(cfg, Xerr, integral, speeds, limited, scaled)``: the next configuration, X_err and
     ∫X_err of this step, the nine speeds applied, whether a joint-limit column was zeroed and
     whether the speeds were scaled down to the limits.
 
-    It is the milestone kernels in sequence — ``kinematics_floats``, ``feedback_floats``,
+    It is the milestone kernels in sequence — ``pose_floats``, ``arm_floats``, ``feedback_floats``,
     ``null_motion_floats``, ``speeds_floats``, ``next_state_floats`` — the same functions the public
-    ``feedback_control``, ``commanded_speeds`` and ``next_state`` call (``tests/test_kernel.py``).
+    ``end_effector_pose``, ``feedback_control``, ``commanded_speeds`` and ``next_state`` call
+    (``tests/test_kernel.py``).
     """
-    X, arm = kinematics_floats(cfg)
-    V, Xerr, integral = feedback_floats(X, Xd, Vd if c.feedforward else None, c.Kp, c.Ki, c.dt, integral)
+    theta = cfg[3:8]
+    if rate is None or not c.midpoint:
+        arm = arm_floats(*theta)
+    else:
+        h = c.half_dt
+        t1, t2, t3, t4, t5 = theta
+        _, _, _, _, r1, r2, r3, r4, r5 = rate
+        arm = arm_floats(t1 + h * r1, t2 + h * r2, t3 + h * r3, t4 + h * r4, t5 + h * r5)
+    V, Xerr, integral = feedback_floats(pose_floats(cfg), Xd, Vd if c.feedforward else None, c.Kp, c.Ki, c.dt,
+                                        integral)
     null = null_motion_floats(c, cfg, target)
-    qdot, limited, scaled = speeds_floats(c, cfg[3:8], arm, V, null, base_still)
+    qdot, limited, scaled = speeds_floats(c, theta, arm, V, null, base_still)
     # speeds_floats already scaled q̇ into the limits, so next_state's clip would be a no-op
     return next_state_floats(cfg, qdot, c.dt, None), Xerr, integral, qdot, limited, scaled
 
@@ -152,12 +168,13 @@ def simulate(task: Task) -> Result:
     limited_steps = scaled_steps = 0
     t0 = time.perf_counter()
     Tref_arr = rows_to_transforms(ref)
-    Vd_all = plan.feedforward(Tref_arr, k).tolist()  # feedforward of every step, in one pass
+    Vd_all = plan.feedforward(Tref_arr, k, c.midpoint).tolist()  # feedforward of every step, in one pass
     Tref = Tref_arr[:, :3].tolist()  # the kernel reads the top three rows
     lines, errors, applied = [cfg], [], []
-    step = control_step_floats
+    step, qdot = control_step_floats, None
     for i in range(n_steps):
-        cfg, Xerr, integral, qdot, limited, scaled = step(c, cfg, Tref[i], Vd_all[i], integral, targets[i], still[i])
+        cfg, Xerr, integral, qdot, limited, scaled = step(c, cfg, Tref[i], Vd_all[i], integral, targets[i], still[i],
+                                                          qdot)
         limited_steps += limited
         scaled_steps += scaled
         if i % k == 0:

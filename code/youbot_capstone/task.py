@@ -51,6 +51,8 @@ COURSE_TSE_INITIAL = [[0.0, 0.0, 1.0, 0.0], [0.0, 1.0, 0.0, 0.0], [-1.0, 0.0, 0.
 
 #: ``robot.initial`` may be this string: start with {e} exactly at Tse_initial (solved by IK).
 ON_REFERENCE = "on_reference"
+#: ``[controller] jacobian_at``: the midpoint of each step (default) or its start (the course's)
+JACOBIAN_AT = ("midpoint", "start")
 
 #: Default actual start: {e} 0.46 m and 45° from COURSE_TSE_INITIAL, every joint inside its limits.
 DEFAULT_ROBOT_INITIAL = [0.5, -0.2, 0.1, 0.0, -0.3, -0.6, -1.3, 0.2, 0.0, 0.0, 0.0, 0.0, 0.0]
@@ -93,6 +95,7 @@ TASK_KEYS: dict[str, dict[str, Any]] = {
         "posture_gain": 3.0,
         "base_still": False,
         "singularity_gain": 0.0,
+        "jacobian_at": "midpoint",
     },
     "limits": {
         "joint_limits": True,
@@ -137,6 +140,9 @@ class Task:
     posture_gain: float = 3.0
     base_still: bool = False
     singularity_gain: float = 0.0  #: 1/s, null-space push away from the straight elbow (0: off)
+    #: where each step evaluates J_e: "midpoint" (θ + ½ θ̇_prev Δt: second order in Δt) or "start"
+    #: (J_e(θ) of the step's start: the course's first-order Euler step)
+    jacobian_at: str = "midpoint"
     joint_limits: JointLimits | None = DEFAULT_JOINT_LIMITS
     max_wheel_speed: float = MAX_WHEEL_SPEED
     max_joint_speed: float = MAX_JOINT_SPEED
@@ -430,6 +436,7 @@ def parse_task(data: dict[str, Any], *, source: str = "<dict>", text: str = "") 
     base_still = _bool(get("controller", "base_still"), "controller.base_still")
     feedforward = _bool(get("controller", "feedforward"), "controller.feedforward")
     sing_gain = _number(get("controller", "singularity_gain"), "controller.singularity_gain", lo=0.0, hi=100.0)
+    jacobian_at = _choice(get("controller", "jacobian_at"), "controller.jacobian_at", JACOBIAN_AT)
 
     limits_on = _bool(get("limits", "joint_limits"), "limits.joint_limits")
     lower, upper = np.empty(5), np.empty(5)
@@ -472,6 +479,7 @@ def parse_task(data: dict[str, Any], *, source: str = "<dict>", text: str = "") 
         posture_gain=posture,
         base_still=base_still,
         singularity_gain=sing_gain,
+        jacobian_at=jacobian_at,
         joint_limits=JointLimits(lower, upper) if limits_on else None,
         max_wheel_speed=max_wheel,
         max_joint_speed=max_joint,

@@ -138,12 +138,22 @@ def _pose_rows(x, y, cphi, sphi, cpsi, spsi, c4, s4, c5, s5, radius, height):
     )
 
 
-def kinematics_floats(c: list[float]) -> tuple[tuple[tuple[float, ...], ...], tuple[float, ...]]:
-    """The kernel of ``end_effector_pose`` and ``pose_and_jacobian`` on plain floats.
+def pose_floats(c: list[float]) -> tuple[tuple[float, ...], ...]:
+    """The top three rows of T_se (3×4, nested tuples) for ``c`` = ``(φ, x, y, J1..J5, ...)``, on floats."""
+    phi, x, y, t1, t2, t3, t4, t5 = c[:8]
+    a3 = t2 + t3
+    a4 = a3 + t4
+    s4, c4 = sin(a4), cos(a4)
+    psi = phi + t1
+    # {e} ahead of the J1 axis and above J2 (positive J2..J4 pitch about -y: see arm_floats)
+    radius = J2_OFFSET_X + (-L4 * s4 - L3 * sin(a3) - L2 * sin(t2))
+    height = J2_HEIGHT + (L4 * c4 + L3 * cos(a3) + L2 * cos(t2))
+    return _pose_rows(x, y, cos(phi), sin(phi), cos(psi), sin(psi), c4, s4, cos(t5), sin(t5), radius, height)
 
-    ``c`` holds at least ``(φ, x, y, J1..J5)``.  Returns the top three rows of T_se (3×4) as nested
-    tuples and ``arm``, the 14 numbers that define the Jacobian in the arm-plane frame
-    A = Rz(φ + θ1) (axes radial, tangential, up; origin at {e}):
+
+def arm_floats(t1: float, t2: float, t3: float, t4: float, t5: float) -> tuple[float, ...]:
+    """``arm``: the 14 numbers that define the Jacobian of joint angles J1..J5 in the arm-plane frame
+    A = Rz(φ + θ1) (axes radial, tangential, up; origin at {e}); they do not depend on the chassis.
 
     ``(x_A, y_A, z_A, dx, dy, c1, s1, radius, dr2, dz2, dr3, dz3, dr4, dz4)`` — A's axes in {e}
     (3-tuples: the rows of R_Ae), {e} relative to {b} in A (dx, dy), cos θ1, sin θ1, {e} ahead of the
@@ -153,29 +163,29 @@ def kinematics_floats(c: list[float]) -> tuple[tuple[tuple[float, ...], ...], tu
     in A without ever forming J_e.  Scalar arithmetic: a dozen small numpy calls would cost more
     than all of it.
     """
-    phi, x, y, t1, t2, t3, t4, t5 = c[:8]
     a3 = t2 + t3
     a4 = a3 + t4
-    s2, c2 = sin(t2), cos(t2)
-    s3, c3 = sin(a3), cos(a3)
     s4, c4 = sin(a4), cos(a4)
     c1, s1 = cos(t1), sin(t1)
     c5, s5 = cos(t5), sin(t5)
     # Positive J2..J4 rotate about -y: a link at cumulative pitch a has (Δradial, Δz) = L(-sin a, cos a).
     # Offsets (dr, dz) from joints 4, 3, 2 to {e} in the arm plane:
     dr4, dz4 = -L4 * s4, L4 * c4
-    dr3, dz3 = dr4 - L3 * s3, dz4 + L3 * c3
-    dr2, dz2 = dr3 - L2 * s2, dz3 + L2 * c2
+    dr3, dz3 = dr4 - L3 * sin(a3), dz4 + L3 * cos(a3)
+    dr2, dz2 = dr3 - L2 * sin(t2), dz3 + L2 * cos(t2)
     radius = J2_OFFSET_X + dr2  # {e} ahead of the J1 axis
-    psi = phi + t1
-    cphi, sphi = cos(phi), sin(phi)
-    T = _pose_rows(x, y, cphi, sphi, cos(psi), sin(psi), c4, s4, c5, s5, radius, J2_HEIGHT + dz2)
     # A's axes in {e} (rows of R_Ae = Ry(-a4) Rz(θ5)); p_e - p_b in A is (ARM_BASE_X c1 + radius, -ARM_BASE_X s1).
-    xa = (c4 * c5, -c4 * s5, -s4)
-    ya = (s5, c5, 0.0)
-    za = (s4 * c5, -s4 * s5, c4)
-    arm = (xa, ya, za, ARM_BASE_X * c1 + radius, -ARM_BASE_X * s1, c1, s1, radius, dr2, dz2, dr3, dz3, dr4, dz4)
-    return T, arm
+    c4c5 = c4 * c5
+    return ((c4c5, -c4 * s5, -s4), (s5, c5, 0.0), (s4 * c5, -s4 * s5, c4),
+            ARM_BASE_X * c1 + radius, -ARM_BASE_X * s1, c1, s1, radius, dr2, dz2, dr3, dz3, dr4, dz4)
+
+
+def kinematics_floats(c: list[float]) -> tuple[tuple[tuple[float, ...], ...], tuple[float, ...]]:
+    """``(pose_floats(c), arm_floats(J1..J5))``: T_se's top rows and the Jacobian's numbers of one
+    configuration ``c`` = ``(φ, x, y, J1..J5, ...)``, the kernel of ``end_effector_pose`` and
+    ``pose_and_jacobian``.  (The control loop evaluates the two at different joint angles: the pose
+    at the step's start, the Jacobian at its midpoint.)"""
+    return pose_floats(c), arm_floats(*c[3:8])
 
 
 def chassis_frame_map(arm: tuple[float, ...]) -> NDArray[np.float64]:

@@ -55,11 +55,19 @@ class ConfigurationSegment(Segment):
             raise ValueError("a configuration-space segment needs trajectory.k = 1")
         return end_effector_poses(self.configs[1:])
 
-    def twists(self, k: int = 1) -> NDArray[np.float64]:
-        """The feedforward twist of each step, (steps, 6): ``J_e(q_i) q̇_i`` of the plan."""
+    def twists(self, k: int = 1, midpoint: bool = False, before: NDArray[np.float64] | None = None
+               ) -> NDArray[np.float64]:
+        """The feedforward twist of each step, (steps, 6): ``J_e(q) q̇_i`` of the plan, J_e at the
+        step's start or (``midpoint``) its predicted midpoint (``swing.planned_rates``; ``before``: the
+        9 speeds of the step before the segment)."""
         if k != 1:
             raise ValueError("a configuration-space segment needs trajectory.k = 1")
-        return planned_rates(self.configs)[1]
+        return planned_rates(self.configs, midpoint, before)[1]
+
+    def last_speeds(self) -> NDArray[np.float64]:
+        """The 9 planned speeds (wheels, joints) of the segment's last step."""
+        d = (self.configs[-1, :12] - self.configs[-2, :12]) / DT
+        return np.concatenate((d[8:12], d[3:8]))
 
 
 def lead_targets(configs: npt.ArrayLike, gain: float) -> NDArray[np.float64]:

@@ -400,22 +400,31 @@ def lift_end_config(T_standoff: npt.ArrayLike, radius: float, pitch: float) -> N
     return q
 
 
-def planned_rates(configs: npt.ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def planned_rates(
+    configs: npt.ArrayLike, midpoint: bool = False, before: npt.ArrayLike | None = None
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Per step of a planned configuration path (N+1, ≥12): the 9 speeds (wheels, joints) and the twist.
 
-    Returns ``(speeds (N, 9), twists (N, 6))`` with ``twist_i = J_e(q_i) speeds_i``: the body twist
-    the planned motion has at the start of step i.  Fed forward with the speeds as the null-space
-    motion, the control loop's step reproduces the planned step exactly (next_state is Euler in
-    the joints and wheels, exact odometry in the chassis); the chord twist log(X_i⁻¹X_i+1)/Δt differs
-    from it at second order, which the near-straight arm of the swing amplifies into 4-23 cm of
-    chassis/arm drift (measured before this feedforward was chosen).
+    Returns ``(speeds (N, 9), twists (N, 6))`` with ``twist_i = J_e(q) speeds_i`` at the configuration
+    the control loop evaluates J_e at: the step's start q_i, or with ``midpoint`` its predicted
+    midpoint q_i + ½ speeds_(i-1) Δt, as ``control_step_floats`` does (speeds_(-1) = ``before``, the 9
+    speeds of the step before the path, or 0).  Fed forward
+    with the speeds as the null-space motion, the control loop's step then reproduces the planned
+    step exactly (next_state is Euler in the joints and wheels, exact odometry in the chassis); the
+    chord twist log(X_i⁻¹X_i+1)/Δt differs from it at second order, which the near-straight arm of
+    the swing amplifies into 4-23 cm of chassis/arm drift (measured before this feedforward was chosen).
     """
     C = np.asarray(configs, dtype=float)
     d = np.diff(C[:, :12], axis=0) / DT
     speeds = np.concatenate((d[:, 8:12], d[:, 3:8]), axis=1)
+    at = C[:-1, :8].copy()
+    if midpoint:
+        at[1:, 3:8] += 0.5 * DT * speeds[:-1, 4:]
+        if before is not None:
+            at[0, 3:8] += 0.5 * DT * np.asarray(before, dtype=float)[4:9]
     twists = np.empty((len(speeds), 6))
     for i in range(len(speeds)):
-        twists[i] = jacobian(C[i, :8]) @ speeds[i]
+        twists[i] = jacobian(at[i]) @ speeds[i]
     return speeds, twists
 
 
