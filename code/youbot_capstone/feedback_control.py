@@ -462,14 +462,12 @@ def speeds_floats(
     S = diag(w)^-½ (frozen or limit-blocked columns get S = 0), plus the null motion:
     ``q̇ = S² J_Aᵀ G⁺ (V_A - J_A n) + n``, all in the arm-plane frame A (``_gram_solve_floats``).
     """
-    xa, ya, za, dx, dy, c1, s1, radius, dr2, dz2, dr3, dz3, dr4, dz4 = arm
-    x0, x1, j5w = xa
-    y0, y1, _ = ya
-    z0, z1, j5z = za  # the J5 axis in A is (j5w, 0, j5z)
+    # A's axes in {e}: x_A = (x0, x1, j5w), y_A = (s5, c5, 0), z_A = (z0, z1, j5z); J5's axis in A is (j5w, 0, j5z)
+    x0, x1, j5w, s5, c5, z0, z1, j5z, dx, dy, c1, s1, radius, dr2, dz2, dr3, dz3, dr4, dz4 = arm
     w0, w1, w2, v0, v1, v2 = V
     # V in A: R_Ae V (the rows of R_Ae are A's axes in {e})
-    b = [x0 * w0 + x1 * w1 + j5w * w2, y0 * w0 + y1 * w1, z0 * w0 + z1 * w1 + j5z * w2,
-         x0 * v0 + x1 * v1 + j5w * v2, y0 * v0 + y1 * v1, z0 * v0 + z1 * v1 + j5z * v2]
+    b0, b1, b2 = x0 * w0 + x1 * w1 + j5w * w2, s5 * w0 + c5 * w1, z0 * w0 + z1 * w1 + j5z * w2
+    b3, b4, b5 = x0 * v0 + x1 * v1 + j5w * v2, s5 * v0 + c5 * v1, z0 * v0 + z1 * v1 + j5z * v2
     if base_still:
         k00 = k23 = k24 = k33 = k34 = k44 = 0.0
         if null is not None:
@@ -488,16 +486,16 @@ def speeds_floats(
             k34 += dx * m - dy * mp + (c1 * c1 - s1 * s1) * k12
     if null is None:
         n0 = n1 = n2 = n3 = n4 = n5 = n6 = n7 = n8 = 0.0
-        rhs = b
+        rhs = [b0, b1, b2, b3, b4, b5]
     else:
         n0, n1, n2, n3, n4, n5, n6, n7, n8 = null
         if n0 or n1 or n2 or n3:  # the chassis twist F n_w, seen at {e} through P
             tw = WHEEL_TO_YAW * (-n0 + n1 + n2 - n3)
             tx = WHEEL_TO_SPEED * (n0 + n1 + n2 + n3)
             ty = WHEEL_TO_SPEED * (-n0 + n1 - n2 + n3)
-            b[2] -= tw
-            b[3] -= -dy * tw + c1 * tx + s1 * ty
-            b[4] -= dx * tw - s1 * tx + c1 * ty
+            b2 -= tw
+            b3 -= -dy * tw + c1 * tx + s1 * ty
+            b4 -= dx * tw - s1 * tx + c1 * ty
     aw0, aw1, aw2, aw3, a1, a2, a3, a4, a5 = c.s2
     lo0, lo1, lo2, lo3, lo4 = c.lower or _NO_LIMITS[0]
     hi0, hi1, hi2, hi3, hi4 = c.upper or _NO_LIMITS[1]
@@ -509,8 +507,8 @@ def speeds_floats(
     rate = singularity_rate(t2, c.singularity_gain) if c.singularity_gain else None
     while True:  # each pass blocks at least one more of the five joints: at most 6 passes
         if null is not None:  # V_A - J_A n for the arm's part of n (columns in A: see kinematics_floats)
-            rhs = [b[0] - j5w * n8, b[1] + (n5 + n6 + n7), b[2] - (n4 + j5z * n8),
-                   b[3] + (dz2 * n5 + dz3 * n6 + dz4 * n7), b[4] - radius * n4, b[5] - (dr2 * n5 + dr3 * n6 + dr4 * n7)]
+            rhs = [b0 - j5w * n8, b1 + (n5 + n6 + n7), b2 - (n4 + j5z * n8),
+                   b3 + (dz2 * n5 + dz3 * n6 + dz4 * n7), b4 - radius * n4, b5 - (dr2 * n5 + dr3 * n6 + dr4 * n7)]
         ad2, ad3, ad4, ar2, ar3, ar4 = a2 * dz2, a3 * dz3, a4 * dz4, a2 * dr2, a3 * dr3, a4 * dr4
         a5w = a5 * j5w
         gram = (

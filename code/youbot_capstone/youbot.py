@@ -155,11 +155,12 @@ def arm_floats(t1: float, t2: float, t3: float, t4: float, t5: float) -> tuple[f
     """``arm``: the 14 numbers that define the Jacobian of joint angles J1..J5 in the arm-plane frame
     A = Rz(φ + θ1) (axes radial, tangential, up; origin at {e}); they do not depend on the chassis.
 
-    ``(x_A, y_A, z_A, dx, dy, c1, s1, radius, dr2, dz2, dr3, dz3, dr4, dz4)`` — A's axes in {e}
-    (3-tuples: the rows of R_Ae), {e} relative to {b} in A (dx, dy), cos θ1, sin θ1, {e} ahead of the
-    J1 axis, and the (radial, up) offsets of {e} from joints 2, 3, 4.  In A the Jacobian is sparse
-    (``arm_frame_jacobian``): wheels ``(0, 0, ·, ·, ·, 0)``, J1 ``(0, 0, 1, 0, radius, 0)``,
-    Jk ``(0, -1, 0, -dz_k, 0, dr_k)``, J5 ``(x_A[2], 0, z_A[2], 0, 0, 0)``; the control loop solves
+    ``(x0, x1, x2, y0, y1, z0, z1, z2, dx, dy, c1, s1, radius, dr2, dz2, dr3, dz3, dr4, dz4)`` — A's
+    axes in {e} (the rows of R_Ae: x_A = (x0, x1, x2), y_A = (y0, y1, 0), z_A = (z0, z1, z2)), {e}
+    relative to {b} in A (dx, dy), cos θ1, sin θ1, {e} ahead of the J1 axis, and the (radial, up)
+    offsets of {e} from joints 2, 3, 4.  In A the Jacobian is sparse (``arm_frame_jacobian``):
+    wheels ``(0, 0, ·, ·, ·, 0)``, J1 ``(0, 0, 1, 0, radius, 0)``, Jk ``(0, -1, 0, -dz_k, 0, dr_k)``,
+    J5 ``(x2, 0, z2, 0, 0, 0)``; the control loop solves
     in A without ever forming J_e.  Scalar arithmetic: a dozen small numpy calls would cost more
     than all of it.
     """
@@ -176,7 +177,7 @@ def arm_floats(t1: float, t2: float, t3: float, t4: float, t5: float) -> tuple[f
     radius = J2_OFFSET_X + dr2  # {e} ahead of the J1 axis
     # A's axes in {e} (rows of R_Ae = Ry(-a4) Rz(θ5)); p_e - p_b in A is (ARM_BASE_X c1 + radius, -ARM_BASE_X s1).
     c4c5 = c4 * c5
-    return ((c4c5, -c4 * s5, -s4), (s5, c5, 0.0), (s4 * c5, -s4 * s5, c4),
+    return (c4c5, -c4 * s5, -s4, s5, c5, s4 * c5, -s4 * s5, c4,
             ARM_BASE_X * c1 + radius, -ARM_BASE_X * s1, c1, s1, radius, dr2, dz2, dr3, dz3, dr4, dz4)
 
 
@@ -194,20 +195,20 @@ def chassis_frame_map(arm: tuple[float, ...]) -> NDArray[np.float64]:
     x_b, y_b in A are (c1, -s1), (s1, c1) and ẑ × (dx, dy) = (-dy, dx); the wheel columns of the
     Jacobian in A are ``P F``.
     """
-    dx, dy, c1, s1 = arm[3:7]
+    dx, dy, c1, s1 = arm[8:12]
     return np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [1.0, 0.0, 0.0],
                      [-dy, c1, s1], [dx, -s1, c1], [0.0, 0.0, 0.0]])
 
 
 def arm_frame_jacobian(arm: tuple[float, ...]) -> NDArray[np.float64]:
     """The 6×9 Jacobian with twists in the arm-plane frame A (see ``kinematics_floats``)."""
-    xa, _, za, _, _, _, _, radius, dr2, dz2, dr3, dz3, dr4, dz4 = arm
+    radius, dr2, dz2, dr3, dz3, dr4, dz4 = arm[12:]
     J = np.zeros((6, 9))
     J[:, :4] = chassis_frame_map(arm) @ F
     J[2, 4], J[4, 4] = 1.0, radius
     for col, (dr, dz) in zip((5, 6, 7), ((dr2, dz2), (dr3, dz3), (dr4, dz4))):
         J[1, col], J[3, col], J[5, col] = -1.0, -dz, dr
-    J[0, 8], J[2, 8] = xa[2], za[2]
+    J[0, 8], J[2, 8] = arm[2], arm[7]
     return J
 
 
@@ -248,7 +249,8 @@ def pose_and_jacobian(config: npt.ArrayLike) -> tuple[NDArray[np.float64], NDArr
          [ 0.0117,  0.0117,  0.0117,  0.0117]]
     """
     T, arm = kinematics_floats(_config_list(config))
-    R_Ae = np.array(arm[:3])  # rows: A's axes in {e}, so a vector in A maps to {e} by R_Aeᵀ
+    R_Ae = np.array([arm[0:3], (arm[3], arm[4], 0.0), arm[5:8]])  # rows: A's axes in {e}, so a vector
+    # in A maps to {e} by R_Aeᵀ
     J_A = arm_frame_jacobian(arm)
     J = np.vstack((R_Ae.T @ J_A[:3], R_Ae.T @ J_A[3:]))
     return np.array([*T, (0.0, 0.0, 0.0, 1.0)]), J
