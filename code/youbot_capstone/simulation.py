@@ -3,7 +3,9 @@
 Each pass of the loop (N-1 passes for an N-row reference, each 0.01/k s) is one call of the kernel
 ``control_step_floats``:
 
-1. X = T_se(config), and the Jacobian's numbers in the arm-plane frame  (youbot.kinematics_floats)
+1. X = T_se(config)                                                     (youbot.pose_floats)
+   and the Jacobian's numbers in the arm-plane frame at the step's
+   predicted midpoint θ + ½ θ̇_prev Δt (or at θ: jacobian_at = "start")  (youbot.arm_floats)
 2. V, X_err, ∫X_err = Eq. 13.37 for X, X_d[i], V_d[i], Kp, Ki         (feedback_control.feedback_floats)
 3. (u, θ̇) = J_e⁺ V with joint limits, weights, null motion, scaling    (feedback_control.speeds_floats)
 4. config = next_state(config, (u, θ̇), Δt)                             (next_state.next_state_floats)

@@ -38,7 +38,7 @@ import numpy as np
 import numpy.typing as npt
 from numpy.typing import NDArray
 
-from ..youbot import CUBE_SIZE, FINGER_LENGTH, end_effector_pose, kinematics_floats
+from ..youbot import CUBE_SIZE, FINGER_LENGTH, end_effector_pose, pose_floats
 from .core import CONTACTS, FINGER_MAX, FINGER_MIN, Observation
 from .scene import FINGER_THICKNESS, FINGER_WIDTH, MissingSimDependency
 
@@ -301,10 +301,10 @@ class BulletBackend:
         if self._q is not None and sum(map(abs, map(operator.sub, q0, self._q))) < 1e-12:
             T0 = self._T
         else:
-            T0 = kinematics_floats(q0)[0]
+            T0 = pose_floats(q0)
         if any(r):
             q1 = [a + dt * b for a, b in zip(q0, r)]
-            T1 = kinematics_floats(q1)[0]
+            T1 = pose_floats(q1)
         else:  # the robot holds still (pre-roll, gripper changes, final hold)
             q1, T1 = q0, T0
         self._q, self._T = q1, T1
