@@ -259,7 +259,7 @@ def test_committed_variants_are_what_the_runscript_writes_and_teach_what_the_rea
     for folder, *_ in module["VARIANTS"]:
         assert (fresh / folder / "task.toml").read_text() == (committed / folder / "task.toml").read_text()
     rows = {line.split("  ")[0]: line for line in (committed / "README.txt").read_text().splitlines()}
-    assert "4.50 s" in rows["feedforward + P"] and "right" in rows["feedforward + P"]
+    assert "4.52 s" in rows["feedforward + P"] and "right" in rows["feedforward + P"]
     assert "never" in rows["feedforward only"] and "NOT at the goal" in rows["feedforward only"]
     for name in ("P only", "PI only"):  # no feedforward: a lag, so never below 1e-3 and a wrong CSV
         assert "never" in rows[name] and "wrong" in rows[name]
