@@ -147,11 +147,12 @@ def cmd_run(args: argparse.Namespace) -> int:
         return _fail(str(exc), exc.exit_status)
     t_sim = time.perf_counter() - t0
     # Check the CSV as it is written (8 decimals), not the unrounded simulation.
-    written = np.array([*map(float, csv_text(result.configs).replace("\n", ",").split(",")[:-1])]).reshape(-1, 13)
+    csv = csv_text(result.configs)
+    written = np.array([*map(float, csv.replace("\n", ",").split(",")[:-1])]).reshape(-1, 13)
     verdict = check_csv(task, written)
     physics = _throw_replay(task, written)
     say("Writing error plot data.")
-    files = render_outputs(result, verdict, command=command, folder=_display(out), physics=physics)
+    files = render_outputs(result, verdict, command=command, folder=_display(out), physics=physics, csv=csv)
     try:
         _prepare_dir(out)
         paths = write_files(out, files)

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import matplotlib
 import numpy as np
 import numpy.typing as npt
 from matplotlib.figure import Figure
@@ -54,6 +55,7 @@ PLOT_NAME = "Xerr.pdf"
 PNG_NAME = "Xerr.png"
 LOG_NAME = "log.txt"
 README_NAME = "README.txt"
+PLOT_DPI = 80  #: Xerr.png is 720 × 640 pixels
 
 COMPONENTS = ("ωx", "ωy", "ωz", "vx", "vy", "vz")
 
@@ -168,11 +170,39 @@ def _decade_label(value: float, _pos: object = None) -> str:
 
 
 def _figure_bytes(fig: Figure, fmt: str) -> bytes:
+    """The figure as a PDF or PNG file (80 dpi), with no date in it: the same run gives the same file."""
+    creator = f"youbot-capstone {__version__}"
     buf = io.BytesIO()
-    # No creation date in the metadata: the same run gives the same file.
-    meta = {"CreationDate": None} if fmt == "pdf" else {}
-    fig.savefig(buf, format=fmt, dpi=80, metadata={**meta, "Creator": f"youbot-capstone {__version__}"})
+    if fmt == "pdf":
+        fig.savefig(buf, format="pdf", dpi=PLOT_DPI, metadata={"CreationDate": None, "Creator": creator})
+        return buf.getvalue()
+    # The PNG through Agg and Pillow directly: matplotlib would save the RGBA buffer at zlib level 6
+    # (~40 ms for this plot).  The figure is opaque, so RGB holds the same pixels; at level 3 the
+    # file is smaller than matplotlib's and takes a third of the time.
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from PIL import Image, PngImagePlugin
+
+    canvas = FigureCanvasAgg(fig)
+    with _dpi(fig, PLOT_DPI):
+        canvas.draw()
+        rgba = Image.frombuffer("RGBA", canvas.get_width_height(), canvas.buffer_rgba(), "raw", "RGBA", 0, 1)
+    info = PngImagePlugin.PngInfo()
+    for key, value in (("Software", f"Matplotlib version{matplotlib.__version__}, https://matplotlib.org/"),
+                       ("Creator", creator)):
+        info.add_text(key, value)
+    rgba.convert("RGB").save(buf, format="png", compress_level=3, pnginfo=info, dpi=(PLOT_DPI, PLOT_DPI))
     return buf.getvalue()
+
+
+@contextlib.contextmanager
+def _dpi(fig: Figure, dpi: float):
+    """``fig`` drawn at ``dpi`` inside the block (as ``savefig(dpi=...)`` does), its own dpi after."""
+    before = fig.dpi
+    fig.dpi = dpi
+    try:
+        yield
+    finally:
+        fig.dpi = before
 
 
 def _fmt_vec(v: npt.ArrayLike, digits: int = 4) -> str:
@@ -367,17 +397,18 @@ def readme_text(result: Result, verdict: Verdict, folder: str, physics: tuple[An
 
 
 def render_outputs(result: Result, verdict: Verdict, *, command: str, folder: str,
-                   physics: tuple[Any, str | None] = (None, None)) -> dict[str, bytes]:
+                   physics: tuple[Any, str | None] = (None, None), csv: str | None = None) -> dict[str, bytes]:
     """All output files of a run, by name, as bytes (nothing is written yet).
 
     ``command`` and ``folder`` are user text: made safe (one line, no undecodable bytes) here.
     ``physics`` is a throw task's replay (``ReplayResult`` or None, and why not), for README.txt and log.txt.
+    ``csv`` is ``csv_text(result.configs)`` when the caller has it already (``run`` checks it).
     """
     command, folder = safe_text(command), safe_text(folder)
     title = f"{folder}: {controller_name(result)}, Kp = {_gain_text(result.task.Kp)}, Ki = {_gain_text(result.task.Ki)}"
     fig = error_plot(result, title)
     return {
-        CSV_NAME: csv_text(result.configs).encode(),
+        CSV_NAME: (csv_text(result.configs) if csv is None else csv).encode(),
         XERR_NAME: xerr_text(result.xerr).encode(),
         PLOT_NAME: _figure_bytes(fig, "pdf"),
         PNG_NAME: _figure_bytes(fig, "png"),
