@@ -12,8 +12,8 @@ Both run with a bytecode cache, as an installed package does (pip compiles every
 installs; matplotlib's are compiled in the venv): the children get a fresh ``PYTHONPYCACHEPREFIX``
 and one untimed run each fills it.  Without it (``PYTHONDONTWRITEBYTECODE=1`` in the environment,
 as on the shared machine, and the package run from its source tree) every run compiled the
-package's ~40 modules from source, ~80 ms that no user pays; ``--no-bytecode-cache`` measures that
-way, as the figures before 2026-12-14 13:00 were.
+package's ~30 modules from source, ~80 ms that no user pays; ``--no-bytecode-cache`` measures that
+way, as the figures before this one were.
 
     python code/benchmarks/bench_run.py [--repeat R] [--no-bytecode-cache]
 """

@@ -21,8 +21,9 @@ from typing import Any
 import matplotlib
 import numpy as np
 import numpy.typing as npt
+from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
-from matplotlib.ticker import FuncFormatter, NullFormatter
+from matplotlib.ticker import FixedLocator, FuncFormatter, NullFormatter
 
 from . import __version__
 from .check import Verdict
@@ -124,7 +125,6 @@ def error_plot(result: Result, title: str = "") -> Figure:
             ax.plot(t, e[:, i], label=COMPONENTS[i], linewidth=1.4)
         ax.axhline(0.0, color="0.5", linewidth=0.6)
         ax.set_ylabel(f"{'angular' if unit == 'rad' else 'linear'} error [{unit}]")
-        ax.grid(True, alpha=0.3)
         ax.legend(loc="lower right", ncol=3, fontsize=9)
     norm = np.linalg.norm(e, axis=1)
     axes[2].semilogy(t, np.maximum(norm, 1e-12), color="k", linewidth=1.2, label="|X_err|")
@@ -135,15 +135,15 @@ def error_plot(result: Result, title: str = "") -> Figure:
     axes[2].axhline(CONVERGED, color="0.4", linestyle="-.", linewidth=0.9, label=f"{CONVERGED:g}")
     axes[2].set_ylim(max(1e-9, norm.min() / 3), norm.max() * 3)
     axes[2].set_ylabel("|X_err|")
-    axes[2].grid(True, which="both", alpha=0.25)
     axes[2].legend(loc="upper right", fontsize=9)
     plan = result.plan
     marks = [(plan.line_ranges()[0][1] * DT, "end of segment 1", "0.35", ":")]
     marks += [(line * DT, "gripper closes", "tab:green", "--") for line in plan.event_lines("close")]
     marks += [(line * DT, "gripper opens", "tab:red", "--") for line in plan.event_lines("open")]
-    for ax in axes:
-        for x, _, color, style in marks:
-            ax.axvline(x, color=color, linestyle=style, linewidth=1.0)
+    for ax in axes:  # within the data's time range: no limits to update, one artist for the three
+        ax.add_collection(LineCollection([[(x, 0.0), (x, 1.0)] for x, *_ in marks], colors=[m[2] for m in marks],
+                                         linestyles=[m[3] for m in marks], linewidths=1.0, zorder=2,
+                                         transform=ax.get_xaxis_transform()), autolim=False)
     for x, label, color, _ in marks:
         axes[0].annotate(label, (x, 0.98), xycoords=("data", "axes fraction"), rotation=90, va="top",
                          ha="left", fontsize=8, color=color,
@@ -152,7 +152,40 @@ def error_plot(result: Result, title: str = "") -> Figure:
     fig.suptitle(safe_text(title, plot=True) if title else "End-effector error X_err")
     # the margins tight_layout finds for this figure, fixed (it would measure every label twice)
     fig.subplots_adjust(**_MARGINS)
+    for ax, alpha, minor in ((axes[0], 0.3, False), (axes[1], 0.3, False), (axes[2], 0.25, True)):
+        _grid(ax, alpha, minor)
     return fig
+
+
+def _in_view(axis, locs) -> list[float]:
+    """The ticks of ``locs`` that ``axis`` draws: inside its view, compared where it compares them (on
+    its scale, within 1e-10 of the view's length)."""
+    to_scale = axis.get_transform().transform
+    lo, hi = sorted(to_scale(np.asarray(axis.get_view_interval(), dtype=float)))
+    tol = 1e-10 * (hi - lo)
+    return [float(t) for t, u in zip(locs, to_scale(np.asarray(locs, dtype=float))) if lo - tol <= u <= hi + tol]
+
+
+def _grid(ax, alpha: float, minor: bool) -> None:
+    """``ax.grid(True, which="both" if minor else "major", alpha=alpha)`` drawn as one artist.
+
+    The major ticks are fixed to those the locator gives inside the view (the same ticks, but no
+    tick objects, 3 lines and 2 texts each, made for the ones outside); the grid lines are one
+    ``LineCollection`` in the grid's style below the lines, where matplotlib draws each as a line
+    of its own tick.  The same pixels, fewer artists to draw twice (PDF and PNG).
+    """
+    rc = matplotlib.rcParams
+    segments = []
+    for axis, line in ((ax.xaxis, lambda v: [(v, 0.0), (v, 1.0)]), (ax.yaxis, lambda v: [(0.0, v), (1.0, v)])):
+        major = _in_view(axis, axis.get_major_locator()())
+        axis.set_major_locator(FixedLocator(major))
+        transform = ax.get_xaxis_transform() if axis is ax.xaxis else ax.get_yaxis_transform()
+        at = major + (_in_view(axis, axis.get_minorticklocs()) if minor else [])
+        segments.append((transform, [line(v) for v in at]))
+    for transform, lines in segments:
+        ax.add_collection(LineCollection(lines, colors=rc["grid.color"], linestyles=rc["grid.linestyle"],
+                                         linewidths=rc["grid.linewidth"], alpha=alpha, zorder=1.5,
+                                         transform=transform), autolim=False)
 
 
 #: ``subplots_adjust`` of ``error_plot``: the figure's tight layout (9 × 8 in, 3 panels, title)
