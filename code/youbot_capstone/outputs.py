@@ -172,7 +172,8 @@ def _grid(ax, alpha: float, minor: bool) -> None:
     The major ticks are fixed to those the locator gives inside the view (the same ticks, but no
     tick objects, 3 lines and 2 texts each, made for the ones outside); the grid lines are one
     ``LineCollection`` in the grid's style below the lines, where matplotlib draws each as a line
-    of its own tick.  The same pixels, fewer artists to draw twice (PDF and PNG).
+    of its own tick.  The same plot with fewer artists to draw twice (PDF and PNG): in the PNG only
+    a few pixels where grid lines meet the top spine differ, by 1/255.
     """
     rc = matplotlib.rcParams
     segments = []
