@@ -11,13 +11,13 @@ start (blue) are outlined on the floor; neither is respondable.
 
 from __future__ import annotations
 
-import copy
 import importlib
 import math
 import multiprocessing
 import os
 import sys
 import time
+from collections import deque
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 from ..csv_io import validate_configs
 from ..youbot import DT
 from .core import HOLD, Player, ReplayResult, check_hold, substeps_per_line
+from .frames import FrameRenderer
 from .mujoco_backend import MujocoBackend
 from .scene import MissingSimDependency, PhysicsParameters
 
@@ -47,17 +48,6 @@ VIDEO_HINT = 'videos need imageio and imageio-ffmpeg: pip install -e ".[sim]"'
 #: (38.0 vs 37.8 dB against the uncompressed frames) for under half the encoding CPU (6 vs 13 ms a
 #: frame), at ~20 % more bytes.  One encoder thread: the output does not depend on the core count.
 X264_OPTIONS = ("-preset", "veryfast", "-crf", "21", "-threads", "1")
-#: Grid spacing [m] the floor plane is drawn with (``geom_size[2]`` of a plane is for rendering only).
-#: The scene's 5 cm makes the renderer light the floor on its maximum 200×200 grid, a quarter of a
-#: frame's CPU; at 1 m the pixels differ by at most one level in a tenth of a percent of them.
-FLOOR_GRID = 1.0
-MSAA_SAMPLES = 4  #: multisamples of the offscreen buffer when ``antialias`` (MuJoCo's default)
-#: Tessellation of the built-in shapes: 8 stacks (MuJoCo's default 16) along capsules and cylinders
-#: and one quad a box face (4×4) — the lighting is per vertex and constant along a cylinder, so only
-#: a few pixels where shapes intersect change (0.02 % of a frame), for a sixth less CPU a frame.
-RENDER_STACKS, RENDER_QUADS = 8, 1
-
-
 def import_imageio() -> Any:
     """``imageio.v2`` with its ffmpeg plugin, or ``MissingSimDependency`` with the one-line fix."""
     try:
@@ -152,32 +142,32 @@ _GL_OPENED = False  #: this process has opened an offscreen context (then worker
 
 
 def _start_renderer(
-    model: Any, width: int, height: int, shadows: bool, worker: bool, antialias: bool = True
+    model: Any,
+    width: int,
+    height: int,
+    shadows: bool,
+    worker: bool,
+    antialias: bool = True,
+    shared: tuple[str, int] | None = None,
 ) -> None:
-    """Create this process's renderer for (a copy of) ``model``; a worker closes it when it exits."""
-    from .scene import import_mujoco
+    """Create this process's ``FrameRenderer`` for ``model``; a worker closes it when it exits.
 
+    ``shared`` = (name, frames): the shared memory of that many frames a worker renders into."""
     if worker:  # one software-rasteriser thread a process: the processes are the parallelism
         os.environ.setdefault("LP_NUM_THREADS", "1")
 
     global _GL_OPENED
-    mujoco = import_mujoco()
     _GL_OPENED = True
-    model = copy.copy(model)  # the render settings below stay out of the physics model
-    floor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor")
-    if floor >= 0 and model.geom_type[floor] == mujoco.mjtGeom.mjGEOM_PLANE:
-        model.geom_size[floor, 2] = FLOOR_GRID
-    model.vis.quality.offsamples = MSAA_SAMPLES if antialias else 0
-    model.vis.quality.numstacks, model.vis.quality.numquads = RENDER_STACKS, RENDER_QUADS
-    renderer = mujoco.Renderer(model, height=height, width=width)
-    renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = bool(shadows)
-    camera = mujoco.MjvCamera()
-    camera.type = mujoco.mjtCamera.mjCAMERA_FREE
-    camera.azimuth, camera.elevation = CAMERA_AZIMUTH, CAMERA_ELEVATION
-    _RENDER.update(
-        mujoco=mujoco, model=model, data=mujoco.MjData(model), renderer=renderer, camera=camera,
-        option=mujoco.MjvOption(), pixels=np.empty((height, width, 3), np.uint8),
+    _RENDER["renderer"] = FrameRenderer(
+        model, width, height, shadows=shadows, antialias=antialias,
+        camera=(CAMERA_AZIMUTH, CAMERA_ELEVATION), **_RENDER_OPTIONS,
     )
+    if shared is not None:
+        from multiprocessing import shared_memory
+
+        memory = shared_memory.SharedMemory(name=shared[0])
+        _RENDER["memory"] = memory
+        _RENDER["slots"] = np.ndarray((shared[1], height, width, 3), np.uint8, memory.buf)
     if worker:  # a context left open makes some GL back ends fail at interpreter exit
         from multiprocessing.util import Finalize
 
@@ -188,24 +178,44 @@ def _stop_renderer() -> None:
     renderer = _RENDER.pop("renderer", None)
     if renderer is not None:
         renderer.close()
+    _RENDER.pop("slots", None)  # the view first: memory with a view exported cannot close
+    memory = _RENDER.pop("memory", None)
+    if memory is not None:
+        memory.close()
     _RENDER.clear()
 
 
-def _render_frames(batch: Sequence[tuple[NDArray[np.float64], NDArray[np.float64], float]]) -> list[bytes]:
-    """Render (qpos, lookat, distance) states with this process's renderer: RGB bytes (H·W·3) each,
-    read into one buffer and passed on as bytes (no array a frame)."""
-    mujoco, m, d = _RENDER["mujoco"], _RENDER["model"], _RENDER["data"]
-    renderer, camera, option = _RENDER["renderer"], _RENDER["camera"], _RENDER["option"]
-    pixels = _RENDER["pixels"]
-    frames = []
-    for qpos, lookat, distance in batch:
-        d.qpos[:] = qpos
-        mujoco.mj_forward(m, d)
-        camera.lookat[:] = lookat
-        camera.distance = distance
-        renderer.update_scene(d, camera=camera, scene_option=option)
-        frames.append(renderer.render(out=pixels).tobytes())
-    return frames
+_State = tuple[NDArray[np.float64], NDArray[np.float64], float]  # qpos, lookat [m], distance [m]
+
+
+def _render_frames(batch: Sequence[_State]) -> list[bytes]:
+    """Render (qpos, lookat, distance) states with this process's renderer: RGB bytes (H·W·3) each."""
+    render = _RENDER["renderer"].render
+    return [render(qpos, lookat, distance) for qpos, lookat, distance in batch]
+
+
+def _render_shared(batch: Sequence[_State], first: int) -> None:
+    """Render ``batch`` into the shared frames ``first``, ``first + 1``, … (a worker)."""
+    render_into, slots = _RENDER["renderer"].render_into, _RENDER["slots"]
+    for j, (qpos, lookat, distance) in enumerate(batch):
+        render_into(qpos, lookat, distance, slots[first + j])
+
+
+def _pooled_frames(pool: Any, batches: list[Sequence[_State]], slots: NDArray[np.uint8]) -> Iterator[Any]:
+    """The frames of ``batches`` in order, rendered by ``pool`` into ``slots`` (S, H, W, 3) of shared
+    memory: a ring of S // batch-size batches in flight; a batch's frames are rendered over only
+    after the caller has taken them (the next one is asked for)."""
+    size = len(batches[0])
+    ring = len(slots) // size
+    pending: deque[Any] = deque()
+    for b in range(min(ring, len(batches))):
+        pending.append(pool.apply_async(_render_shared, (batches[b], (b % ring) * size)))
+    for b in range(len(batches)):
+        pending.popleft().get()  # a worker's exception is raised here
+        first = (b % ring) * size
+        yield from slots[first : first + len(batches[b])]
+        if b + ring < len(batches):
+            pending.append(pool.apply_async(_render_shared, (batches[b + ring], first)))
 
 
 def _batches(items: Sequence[Any], size: int) -> Iterator[Sequence[Any]]:
@@ -214,6 +224,9 @@ def _batches(items: Sequence[Any], size: int) -> Iterator[Sequence[Any]]:
 
 
 FRAMES_PER_BATCH = 8  #: frames a worker renders per request (ordered results stream to ffmpeg)
+SHARED_BYTES = 32 * 2**20  #: [B] at most this much shared memory a render process (fewer frames a batch)
+#: Extra ``FrameRenderer`` keywords (benchmarks compare the one-pass renderer: ``regions=False``).
+_RENDER_OPTIONS: dict[str, Any] = {}
 
 
 def _write_atomic(path: Path, data: bytes) -> None:
@@ -308,15 +321,23 @@ def render_video(
     shown = sorted(set(lines))  # each line rendered once (a line shows in one frame at 25-30 fps)
     row = {line: k for k, line in enumerate(shown)}
 
-    pool = None
+    pool = memory = None
+    frame_bytes = width * height * 3
+    per_batch = max(1, min(FRAMES_PER_BATCH, SHARED_BYTES // (2 * frame_bytes)))
     if jobs > 1:  # the workers open their contexts while this process plays the CSV
+        # Frames come back through shared memory (a ring of 2 batches a worker), not pickled.
+        from multiprocessing import shared_memory
+
+        n_slots = 2 * jobs * per_batch
+        memory = shared_memory.SharedMemory(create=True, size=n_slots * frame_bytes)
         # Forked (fast, and no re-import of the caller's script), unless this process has opened a
         # GL context itself (jobs=1 earlier): a fork of it can deadlock, so then spawned.
         methods = multiprocessing.get_all_start_methods()
         fork = "fork" in methods and not _GL_OPENED
         ctx = multiprocessing.get_context("fork" if fork else "spawn")
         pool = ctx.Pool(
-            jobs, initializer=_start_renderer, initargs=(model, width, height, shadows, True, antialias)
+            jobs, initializer=_start_renderer,
+            initargs=(model, width, height, shadows, True, antialias, (memory.name, n_slots)),
         )
     tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.mp4")
     writer = None
@@ -362,29 +383,26 @@ def render_video(
             output_params=list(X264_OPTIONS),
         )
         writer.send(None)  # starts ffmpeg
+        batches = list(_batches(work, per_batch))
+        slots = None
         if pool is None:
             _start_renderer(model, width, height, shadows, False, antialias)
-            batches: Iterator[list[bytes]] = map(_render_frames, _batches(work, FRAMES_PER_BATCH))
+            frames: Iterator[Any] = (f for batch in map(_render_frames, batches) for f in batch)
         else:
-            batches = pool.imap(_render_frames, _batches(work, FRAMES_PER_BATCH))
+            slots = np.ndarray((2 * jobs * per_batch, height, width, 3), np.uint8, memory.buf)
+            frames = _pooled_frames(pool, batches, slots)
         still_frame = None if still is None else min(len(lines) - 1, max(0, round(still[0] * fps)))
         still_image = None
-        rendered: dict[int, bytes] = {}  # row -> frame, until written
-        received = done = 0
-        for batch in batches:
-            for frame in batch:
-                rendered[received] = frame
-                received += 1
+        done = 0
+        for k, frame in enumerate(frames):
             # Frames in CSV order; a line shown twice (fps > 100 only) is written twice.
-            while done < len(lines) and row[lines[done]] in rendered:
-                frame = rendered[row[lines[done]]]
+            while done < len(lines) and row[lines[done]] == k:
                 if done == still_frame:
-                    still_image = np.frombuffer(frame, np.uint8).reshape(height, width, 3)
+                    still_image = np.frombuffer(frame, np.uint8).reshape(height, width, 3).copy()
                 writer.send(frame)
                 done += 1
-                if done == len(lines) or row[lines[done]] != row[lines[done - 1]]:
-                    rendered.pop(row[lines[done - 1]])
                 bar.update(done)
+        del frames, slots  # no view of the shared memory is left when it is closed
         writer.close()
         writer = None
         os.replace(tmp, path)
@@ -402,6 +420,9 @@ def render_video(
             pool.terminate()
         else:
             _stop_renderer()
+        if memory is not None:
+            memory.close()
+            memory.unlink()
         backend.close()
         if tmp.exists():
             tmp.unlink()
