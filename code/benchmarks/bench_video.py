@@ -2,19 +2,21 @@
 
     python code/benchmarks/bench_video.py [--repeat 2] [--lines N] [--stages 40] [--one-process]
 
-Needs the sim extra.  Prints, best of ``--repeat`` each:
+Needs the sim extra.  Prints, best of ``--repeat`` each, run side by side in this one process:
 
 * the whole video (``render_video``, 2 render processes and ffmpeg), wall time and CPU-seconds
-  (this process plus its children: the render workers and ffmpeg), with 4× multisampling (the
-  default) and without, beside the target (issue 7: <= 8 s on 2 cores) and the figures before
-  (15.8 s; 31.6 CPU-s measured on 2026-12-14).  On a shared machine the wall time says little: the
-  CPU-seconds are the proxy — the pipeline overlaps, so on a quiet 2-core machine the wall time is
-  about half of them (<= 16 CPU-s for <= 8 s);
+  (this process plus its children: the render workers and ffmpeg): antialiased by regions (the
+  default: the floor in one sample a pixel, 4× multisampling in rectangles around the rest), the
+  same film antialiased the way it was before (one 4× multisampled pass, trilinear floor texture:
+  ``FrameRenderer(regions=False, nearest_mipmap=False)``), and without multisampling; beside the
+  target (issue 7: <= 8 s on 2 cores) and the figures the issue started from (15.8 s; 31.6 CPU-s).
+  On a shared machine the wall time says little: the CPU-seconds are the proxy — the pipeline
+  overlaps, so on a quiet 2-core machine the wall time is about half of them (<= 16 CPU-s for <= 8 s);
 * ``--stages N``: CPU per frame of each stage, in this process, for N frames spread over the film
-  (each the best of 3 renderings, ``time.process_time``; the film's camera): the scene from the
-  recorded state (``mj_forward``), ``mjv_updateScene``, ``mjr_render`` (GL commands), the rasterisation (``glFinish``),
-  ``mjr_readPixels`` (incl. the multisample resolve), the copy to bytes, and ffmpeg's encoding
-  (its CPU for the same frames, piped in; frames far apart: an upper bound);
+  (each the best of 3 renderings, ``time.process_time`` after ``mjr_finish``; the film's camera),
+  for each of the three renderers, and ffmpeg's encoding (its CPU for the same frames, piped in;
+  frames far apart: an upper bound), and how far each renderer's frames are from the one-pass 4×
+  multisampled ones (PSNR, largest difference);
 * ``--one-process``: also ``jobs=1``, and whether its MP4 equals the 2-process one byte for byte.
 """
 
@@ -56,11 +58,16 @@ def _whole(task, configs, path: Path, repeat: int, **kwargs) -> tuple[float, flo
     return min(walls), min(cpus)
 
 
-def _stages(task, configs, n: int, antialias: bool, repeat: int = 3) -> dict[str, float]:
-    """CPU [ms] per frame of each stage: ``n`` frames spread over the film, each the best of ``repeat``
-    renderings, averaged (the film's camera path, as ``render_video`` computes it)."""
+RENDERERS = {  # label: FrameRenderer keywords (render_video's through video._RENDER_OPTIONS)
+    "by regions (default)": {},
+    "one 4× pass (before)": {"regions": False, "nearest_mipmap": False},
+    "no multisampling": {"antialias": False},
+}
+
+
+def _film_states(task, configs):
+    """The film's recorded states and camera, as ``render_video`` computes them."""
     import mujoco
-    from OpenGL import GL
 
     from youbot_capstone.physics.core import Player
     from youbot_capstone.physics.mujoco_backend import MujocoBackend
@@ -87,52 +94,59 @@ def _stages(task, configs, n: int, antialias: bool, repeat: int = 3) -> dict[str
         mujoco.mj_kinematics(model, scratch)
         chassis[k], cube[k] = scratch.xpos[backend.index.chassis_body], scratch.xpos[backend.index.cube_body]
     lookat, distance = video.camera_path(chassis, cube, 25)
-    video._start_renderer(model, 640, 480, False, False, antialias)
-    r = video._RENDER
-    m, d, renderer, camera, option = r["model"], r["data"], r["renderer"], r["camera"], r["option"]
-    context, scene, rect = renderer._mjr_context, renderer.scene, renderer._rect  # private: a benchmark
-    pixels = r["pixels"]
-    names = ("mj_forward", "mjv_updateScene", "mjr_render", "raster (glFinish)", "mjr_readPixels", "flip + bytes")
-    sums = dict.fromkeys(names, 0.0)
-    frames = []
-    clock = time.process_time
-    picked = range(0, len(lines), max(1, len(lines) // n))
-    for k in picked:
-        best = dict.fromkeys(names, np.inf)
-        for _ in range(repeat):
-            t = [clock()]
-            d.qpos[:] = states[k]
-            mujoco.mj_forward(m, d)
-            t.append(clock())
-            camera.lookat[:], camera.distance = lookat[k], distance[k]
-            mujoco.mjv_updateScene(m, d, option, None, camera, mujoco.mjtCatBit.mjCAT_ALL.value, scene)
-            t.append(clock())
-            mujoco.mjr_render(rect, scene, context)
-            t.append(clock())
-            GL.glFinish()
-            t.append(clock())
-            mujoco.mjr_readPixels(pixels, None, rect, context)
-            t.append(clock())
-            frame = np.flipud(pixels).tobytes()
-            t.append(clock())
-            for name, a, b in zip(names, t, t[1:], strict=False):
-                best[name] = min(best[name], (b - a) * 1e3)
-        frames.append(frame)
-        for name in names:
-            sums[name] += best[name] / len(picked)
-    video._stop_renderer()
+    backend.close()
+    return model, states, lookat, distance, physics_ms
+
+
+def _stages(task, configs, n: int, repeat: int = 3) -> None:
+    """Print CPU [ms] per frame of each stage of each renderer: ``n`` frames spread over the film, each
+    the best of ``repeat`` renderings, averaged; then the encoding and the frames' differences."""
+    from youbot_capstone.physics.frames import FrameRenderer
+
+    model, states, lookat, distance, physics_ms = _film_states(task, configs)
+    picked = range(0, len(states), max(1, len(states) // n))
+    frames: dict[str, list[bytes]] = {}
+    print(f"  physics replay, recording the states: {physics_ms:.2f} ms a frame")
+    for label, options in RENDERERS.items():
+        renderer = FrameRenderer(model, 640, 480, camera=(video.CAMERA_AZIMUTH, video.CAMERA_ELEVATION), **options)
+        sums: dict[str, float] = {}
+        frames[label] = []
+        for k in picked:
+            best: dict[str, float] = {}
+            for _ in range(repeat):
+                renderer.stages = {}
+                frame = renderer.render(states[k], lookat[k], float(distance[k]))
+                for name, sec in renderer.stages.items():
+                    best[name] = min(best.get(name, np.inf), sec * 1e3)
+            frames[label].append(frame)
+            for name, ms in best.items():
+                sums[name] = sums.get(name, 0.0) + ms / len(picked)
+        regions = renderer.regions_drawn / (repeat * len(picked))
+        cover = renderer.region_pixels / (repeat * len(picked) * 640 * 480)
+        renderer.close()
+        extra = f"; {regions:.2f} rectangles a frame, {cover:.1%} of its pixels" if regions else ""
+        print(f"  CPU per frame by stage, {label} ({len(picked)} frames, best of {repeat} each{extra}):")
+        for name, ms in sums.items():
+            print(f"    {name:50s} {ms:6.2f} ms")
+        print(f"    {'sum':50s} {sum(sums.values()):6.2f} ms")
     import imageio_ffmpeg
 
     cmd = [imageio_ffmpeg.get_ffmpeg_exe(), "-y", "-v", "error", "-f", "rawvideo", "-pix_fmt", "rgb24",
            "-s", "640x480", "-r", "25", "-i", "-", "-an", "-vcodec", "libx264", "-pix_fmt", "yuv420p",
            *X264_OPTIONS, "-f", "mp4", os.devnull]
     kids = resource.getrusage(resource.RUSAGE_CHILDREN)
-    subprocess.run(cmd, input=b"".join(frames), check=True)
+    subprocess.run(cmd, input=b"".join(frames["by regions (default)"]), check=True)
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     encode = after.ru_utime + after.ru_stime - kids.ru_utime - kids.ru_stime
     # Frames far apart share less than a film's consecutive ones: an upper bound of the film's cost.
-    sums["encode (ffmpeg " + " ".join(X264_OPTIONS[:4]) + ")"] = encode * 1e3 / len(frames)
-    return {"physics replay, recording the states (per frame)": physics_ms, **sums}
+    print(f"  encoding (ffmpeg {' '.join(X264_OPTIONS[:4])}): {encode * 1e3 / len(picked):.2f} ms a frame")
+    reference = np.frombuffer(b"".join(frames["one 4× pass (before)"]), np.uint8).astype(np.int16)
+    for label in RENDERERS:
+        diff = np.abs(np.frombuffer(b"".join(frames[label]), np.uint8).astype(np.int16) - reference)
+        mse = float(np.mean(diff.astype(float) ** 2))
+        psnr = "identical" if mse == 0 else f"PSNR {10 * np.log10(255**2 / mse):5.1f} dB"
+        print(f"  {label:22s} vs one 4× pass: {psnr}, largest difference {diff.max()} levels, "
+              f"{np.mean(diff.reshape(-1, 3).max(axis=1) > 8):.3%} of pixels more than 8")
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -149,30 +163,28 @@ def main(argv: list[str] | None = None) -> None:
     n_frames = len(video.frame_lines(len(configs), 25))
     print(f"video of {len(configs)} lines: {n_frames} frames, 640×480, 25 fps; best of {args.repeat}; "
           f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
-    if args.stages:
-        for antialias in (True, False):
-            stages = _stages(task, configs, args.stages, antialias)
-            label = "4× multisampling" if antialias else "no multisampling"
-            print(f"  CPU per frame by stage, {label} ({args.stages} frames, best of 3 each):")
-            for name, ms in stages.items():
-                print(f"    {name:50s} {ms:6.2f} ms")
-            total = sum(stages.values())
-            print(f"    {'sum':50s} {total:6.2f} ms  -> {total * n_frames / 1e3:.1f} CPU-s for {n_frames} frames")
-    with tempfile.TemporaryDirectory() as tmp:
+    with tempfile.TemporaryDirectory() as tmp:  # first: a GL context opened here makes the pool spawn
         files = {}
-        for antialias in (True, False):
-            path = files[antialias] = Path(tmp) / f"aa{int(antialias)}.mp4"
-            wall, cpu = _whole(task, configs, path, args.repeat, antialias=antialias)
-            label = "4× multisampling (default)" if antialias else "no multisampling      "
-            print(f"  {label}: wall {wall:5.1f} s, {cpu:5.1f} CPU-s -> ~{cpu / CORES:4.1f} s on a quiet "
-                  f"{CORES}-core machine (whole video: target <= {TARGET_S:.0f} s; before: {REFERENCE_S} s, "
-                  f"{REFERENCE_CPU_S} CPU-s); {path.stat().st_size / 1e6:.2f} MB")
+        for label, options in RENDERERS.items():
+            path = files[label] = Path(tmp) / f"{len(files)}.mp4"
+            antialias = options.get("antialias", True)
+            video._RENDER_OPTIONS.update({k: v for k, v in options.items() if k != "antialias"})
+            try:
+                wall, cpu = _whole(task, configs, path, args.repeat, antialias=antialias)
+            finally:
+                video._RENDER_OPTIONS.clear()
+            print(f"  {label:22s}: wall {wall:5.1f} s, {cpu:5.1f} CPU-s -> ~{cpu / CORES:4.1f} s on a quiet "
+                  f"{CORES}-core machine; {path.stat().st_size / 1e6:.2f} MB; load {os.getloadavg()[0]:.1f}")
+        print(f"  (whole video: target <= {TARGET_S:.0f} s, i.e. <= {TARGET_S * CORES:.0f} CPU-s; "
+              f"the issue's figures: {REFERENCE_S} s, {REFERENCE_CPU_S} CPU-s)")
         if args.one_process:
             one = Path(tmp) / "one.mp4"
             wall, cpu = _whole(task, configs, one, 1, jobs=1)
-            same = one.read_bytes() == files[True].read_bytes()
+            same = one.read_bytes() == files["by regions (default)"].read_bytes()
             print(f"  1 render process:            wall {wall:5.1f} s, {cpu:5.1f} CPU-s; "
                   f"MP4 byte for byte the 2-process one: {'yes' if same else 'NO'}")
+    if args.stages:
+        _stages(task, configs, args.stages)
 
 
 if __name__ == "__main__":

@@ -25,7 +25,8 @@ of blending two (trilinear): on the low-contrast checker this changes pixels by 
 from __future__ import annotations
 
 import copy
-from typing import Any
+import time
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -47,6 +48,9 @@ RECT_MARGIN = 2
 #: Two rectangles are drawn as their bounding rectangle when that adds at most this many pixels
 #: [px²]: a pass costs about as much as multisampling this many more pixels (its draw calls).
 MERGE_AREA = 12_000
+#: Beyond this fraction of the frame in rectangles, one multisampled pass costs less than the floor
+#: pass and the rectangles (measured: equal at about 40 %, e.g. results/obstacles' frames).
+MOST_OF_FRAME = 0.4
 _GL_LINEAR_MIPMAP_NEAREST = 0x2701
 _SIGNS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
 
@@ -127,6 +131,8 @@ class FrameRenderer:
     frees the GL context.  ``nearest_mipmap=False`` keeps MuJoCo's trilinear texture filtering.
     """
 
+    opened: ClassVar[bool] = False  #: this process has opened a GL context (a fork of it can deadlock)
+
     def __init__(
         self,
         model: Any,
@@ -150,6 +156,7 @@ class FrameRenderer:
         model.vis.quality.numstacks, model.vis.quality.numquads = RENDER_STACKS, RENDER_QUADS
         self.model = model
         self.data = mujoco.MjData(model)
+        FrameRenderer.opened = True
         self._gl = mujoco.GLContext(self.width, self.height)
         self._gl.make_current()
         self._contexts: list[Any] = []
@@ -161,6 +168,7 @@ class FrameRenderer:
         self.camera.type = mujoco.mjtCamera.mjCAMERA_FREE
         self.camera.azimuth, self.camera.elevation = camera
         self._full = mujoco.MjrRect(0, 0, self.width, self.height)
+        self._most = MOST_OF_FRAME * self.width * self.height
         self._frame = np.empty((self.height, self.width, 3), np.uint8)  # bottom row first, as GL reads
         self._patch = np.empty(self.width * self.height * 3, np.uint8)
         self._single = self._context(MSAA_SAMPLES if antialias else 0)
@@ -168,6 +176,8 @@ class FrameRenderer:
         if antialias and regions and not shadows:
             self._multi, self._single = self._single, self._context(0)
             self._plan_regions()
+        self.stages: dict[str, float] | None = None  #: a dict: CPU-seconds by stage are added to it
+        self._clock = 0.0
         self.regions_drawn = 0  #: rectangles drawn multisampled so far (by regions only)
         self.region_pixels = 0  #: and their pixels
 
@@ -211,7 +221,9 @@ class FrameRenderer:
     def render(self, qpos: NDArray[np.float64], lookat: NDArray[np.float64], distance: float) -> bytes:
         """The frame of the scene at ``qpos`` seen from ``lookat`` at ``distance`` [m]."""
         self._draw(qpos, lookat, distance)
-        return np.flipud(self._frame).tobytes()
+        frame = np.flipud(self._frame).tobytes()
+        self._mark("flip + copy out")
+        return frame
 
     def render_into(
         self, qpos: NDArray[np.float64], lookat: NDArray[np.float64], distance: float, out: NDArray[np.uint8]
@@ -219,15 +231,18 @@ class FrameRenderer:
         """``render`` into ``out`` (height, width, 3), e.g. shared memory."""
         self._draw(qpos, lookat, distance)
         np.copyto(out, self._frame[::-1])
+        self._mark("flip + copy out")
 
     def _draw(self, qpos: NDArray[np.float64], lookat: NDArray[np.float64], distance: float) -> None:
         mujoco, m, d, scn = self.mujoco, self.model, self.data, self.scene
         self._gl.make_current()  # a process may hold several renderers
+        self._mark(None)
         d.qpos[:] = qpos
         mujoco.mj_forward(m, d)
         self.camera.lookat[:] = lookat
         self.camera.distance = distance
         mujoco.mjv_updateScene(m, d, self.option, None, self.camera, mujoco.mjtCatBit.mjCAT_ALL.value, scn)
+        self._mark("scene (mj_forward, mjv_updateScene)")
         rects = None
         if self._multi is not None and scn.ngeom == self._n_geoms:
             corners = d.geom_xpos[self._ids, None, :] + np.einsum(
@@ -235,14 +250,20 @@ class FrameRenderer:
             )
             eye = mujoco.mjv_averageCamera(scn.camera[0], scn.camera[1])
             rects = screen_rects(corners, eye, self.width, self.height, starts=self._starts)
+            rects = None if rects is None else merge_rects(rects)
+            if rects is not None and sum((x1 - x0) * (y1 - y0) for x0, y0, x1, y1 in rects) > self._most:
+                rects = None  # most of the frame has edges (obstacles near the camera): one pass is cheaper
+            self._mark("rectangles (project, merge)")
         frame = self._frame
         if rects is None:  # one pass, multisampled if antialiased
             context = self._single if self._multi is None else self._multi
             mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, context)
             mujoco.mjr_render(self._full, scn, context)
+            self._mark("one pass: draw")
             mujoco.mjr_readPixels(frame, None, self._full, context)
+            self._mark("one pass: resolve + read back")
         else:
-            self._draw_by_regions(merge_rects(rects))
+            self._draw_by_regions(rects)
 
     def _draw_by_regions(self, rects: list[tuple[int, int, int, int]]) -> None:
         mujoco, scn, frame = self.mujoco, self.scene, self._frame
@@ -252,7 +273,9 @@ class FrameRenderer:
             mujoco.mjr_render(self._full, scn, self._single)
         finally:
             scn.ngeom = n_geoms
+        self._mark("floor pass: draw")
         mujoco.mjr_readPixels(frame, None, self._full, self._single)
+        self._mark("floor pass: read back")
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._multi)
         eyes = list(scn.camera)
         saved = [(e.frustum_center, e.frustum_bottom, e.frustum_top) for e in eyes]
@@ -265,14 +288,27 @@ class FrameRenderer:
                     e.frustum_center = center + (0.5 * (x0 + x1) - 0.5 * self.width) * pixel
                 viewport = mujoco.MjrRect(0, 0, w, h)
                 mujoco.mjr_render(viewport, scn, self._multi)
+                self._mark("regions 4×: draw")
                 patch = self._patch[: w * h * 3].reshape(h, w, 3)
                 mujoco.mjr_readPixels(patch, None, viewport, self._multi)
                 frame[y0:y1, x0:x1] = patch
+                self._mark("regions 4×: resolve + read back + paste")
                 self.regions_drawn += 1
                 self.region_pixels += w * h
         finally:
             for e, (center, bottom, top) in zip(eyes, saved, strict=True):
                 e.frustum_center, e.frustum_bottom, e.frustum_top = center, bottom, top
+
+    def _mark(self, stage: str | None) -> None:
+        """With ``stages`` a dict: add the CPU time since the last mark to ``stages[stage]``, after the
+        GL commands so far have finished (a benchmark's breakdown; off, this costs nothing)."""
+        if self.stages is None:
+            return
+        self.mujoco.mjr_finish()
+        now = time.process_time()
+        if stage is not None:
+            self.stages[stage] = self.stages.get(stage, 0.0) + now - self._clock
+        self._clock = now
 
     def close(self) -> None:
         if self._gl is None:

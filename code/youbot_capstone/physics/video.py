@@ -138,7 +138,6 @@ def camera_path(
 # --- rendering, in this process or in worker processes ------------------------------------------
 
 _RENDER: dict[str, Any] = {}  #: this process's renderer (one offscreen context per process)
-_GL_OPENED = False  #: this process has opened an offscreen context (then worker processes are spawned)
 
 
 def _start_renderer(
@@ -156,8 +155,6 @@ def _start_renderer(
     if worker:  # one software-rasteriser thread a process: the processes are the parallelism
         os.environ.setdefault("LP_NUM_THREADS", "1")
 
-    global _GL_OPENED
-    _GL_OPENED = True
     _RENDER["renderer"] = FrameRenderer(
         model, width, height, shadows=shadows, antialias=antialias,
         camera=(CAMERA_AZIMUTH, CAMERA_ELEVATION), **_RENDER_OPTIONS,
@@ -333,7 +330,7 @@ def render_video(
         # Forked (fast, and no re-import of the caller's script), unless this process has opened a
         # GL context itself (jobs=1 earlier): a fork of it can deadlock, so then spawned.
         methods = multiprocessing.get_all_start_methods()
-        fork = "fork" in methods and not _GL_OPENED
+        fork = "fork" in methods and not FrameRenderer.opened
         ctx = multiprocessing.get_context("fork" if fork else "spawn")
         pool = ctx.Pool(
             jobs, initializer=_start_renderer,
