@@ -3,10 +3,11 @@
 The physics run is ``replay``'s (the MuJoCo backend); a frame is taken at every CSV line whose time
 is a multiple of 1/fps, so the video lasts as long as the CSV (0.01 s a line): ``ceil(N·0.01·fps)``
 frames.  The replay records the scene's positions (``qpos``) at each such line; the frames are then
-rendered from those states, in ``jobs`` processes at once (each with its own offscreen context), and
-piped to ffmpeg in order.  The camera looks at the midpoint of the chassis and the cube from a fixed
-direction, backing off as they separate, smoothed so it does not jitter.  The goal (green) and the
-start (blue) are outlined on the floor; neither is respondable.
+rendered from those states (``frames.FrameRenderer``), in ``jobs`` processes at once (each with its
+own offscreen context, writing into shared memory), and piped to ffmpeg in order.  The camera looks
+at the midpoint of the chassis and the cube from a fixed direction, backing off as they separate,
+smoothed so it does not jitter.  The goal (green) and the start (blue) are outlined on the floor;
+neither is respondable.
 """
 
 from __future__ import annotations
@@ -284,8 +285,10 @@ def render_video(
     jobs : int, optional
         Render processes (default ``default_jobs()``: 2 on a multi-core machine); 1 renders here.
     antialias : bool
-        4× multisampling (smooth edges); off, a frame costs about half the CPU on a software
-        renderer but the silhouettes show steps.
+        Smooth edges: 4× multisampling where there are edges (``frames.FrameRenderer``: the floor
+        in one sample a pixel, rectangles around the robot, cube and markers multisampled — the
+        frame one multisampled pass draws, for two thirds of its CPU).  Off, a frame costs about
+        half again less on a software renderer, but the silhouettes show steps.
 
     Returns
     -------
