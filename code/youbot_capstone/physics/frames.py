@@ -15,7 +15,8 @@ centre, either way).  So an antialiased frame is drawn in two kinds of pass:
 Every pixel of a rectangle is then the pixel the 4× multisampled frame has (the same camera, the
 same pixel grid), and every pixel outside one sees only the floor, which both draw alike:
 ``tests/test_video_frames.py`` compares the two.  With shadows (cast from the robot onto the floor
-outside the rectangles) the frame is one multisampled pass.
+outside the rectangles), with a scene that draws anything but geoms after its planes, and
+for frames whose rectangles would cover most of it, the frame is one multisampled pass.
 
 The floor's texture is sampled from the nearest mipmap level (``GL_LINEAR_MIPMAP_NEAREST``) instead
 of blending two (trilinear): on the low-contrast checker this changes pixels by at most 4 levels of
@@ -49,7 +50,7 @@ RECT_MARGIN = 2
 #: [px²]: a pass costs about as much as multisampling this many more pixels (its draw calls).
 MERGE_AREA = 12_000
 #: Beyond this fraction of the frame in rectangles, one multisampled pass costs less than the floor
-#: pass and the rectangles (measured: equal at about 40 %, e.g. results/obstacles' frames).
+#: pass and the rectangles (results/obstacles' frames, 20–40 % in rectangles, cost the same either way).
 MOST_OF_FRAME = 0.4
 _GL_LINEAR_MIPMAP_NEAREST = 0x2701
 _SIGNS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
