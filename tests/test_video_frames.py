@@ -108,3 +108,35 @@ def test_shadows_are_drawn_in_one_multisampled_pass(scene):
         assert len(frame) == 640 * 480 * 3 and renderer.regions_drawn == 0
     finally:
         renderer.close()
+
+
+def test_an_error_while_frames_stream_leaves_no_file_and_no_shared_memory(tmp_path, monkeypatch):
+    """The first frame arrives, then rendering fails: that error reaches the caller; no MP4, no
+    temporary file, and the shared memory of the frames is unlinked."""
+    from multiprocessing import shared_memory
+
+    from youbot_capstone.physics import video
+
+    created = []
+
+    class Recorded(shared_memory.SharedMemory):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            if kwargs.get("create"):
+                created.append(self.name)
+
+    real = video._pooled_frames
+
+    def failing(pool, batches, slots):
+        frames = real(pool, batches, slots)
+        yield next(frames)
+        raise RuntimeError("a render process failed")
+
+    monkeypatch.setattr(shared_memory, "SharedMemory", Recorded)
+    monkeypatch.setattr(video, "_pooled_frames", failing)
+    path = tmp_path / "v.mp4"
+    with pytest.raises(RuntimeError, match="a render process failed"):
+        video.render_video(default_task(), simulate(default_task()).configs[:40], path, progress=False, jobs=2)
+    assert list(tmp_path.iterdir()) == [] and len(created) == 1
+    with pytest.raises(FileNotFoundError):
+        shared_memory.SharedMemory(name=created[0]).close()  # unlinked

@@ -402,7 +402,7 @@ def render_video(
                 writer.send(frame)
                 done += 1
                 bar.update(done)
-        del frames, slots  # no view of the shared memory is left when it is closed
+        del frames, slots  # no view of the shared memory outlives its mapping
         writer.close()
         writer = None
         os.replace(tmp, path)
@@ -421,8 +421,8 @@ def render_video(
         else:
             _stop_renderer()
         if memory is not None:
+            memory.unlink()  # first: the name goes even if closing the mapping fails
             memory.close()
-            memory.unlink()
         backend.close()
         if tmp.exists():
             tmp.unlink()
