@@ -100,8 +100,9 @@ def screen_rects(
     to the frame, empty ones dropped.  ``None`` when a point is not in front of the near plane (the
     projection of what lies there is unbounded): then draw the whole frame.
 
-    Example Input: points 1 m ahead of a camera whose frustum spans ±0.1 × ±0.075 at its 0.1 m near plane
-    Output: the point on the axis is at pixel (320, 240) of 640×480; ``margin`` pixels around it
+    Example Input: the point 1 m ahead on the axis of a camera at the origin looking along +x, +z up,
+    near plane 1/8 m, frustum ±0.15625 × ±0.1171875 there; 640×480, ``margin=2``
+    Output: ``[[318, 238, 322, 242]]`` (pixel (320, 240), 2 pixels around it)
     """
     (fx, fy, fz), (ux, uy, uz) = camera.forward, camera.up
     # right = forward × up (written out: np.cross costs more than the rest of this function)
@@ -172,10 +173,11 @@ class FrameRenderer:
         self._most = MOST_OF_FRAME * self.width * self.height
         self._frame = np.empty((self.height, self.width, 3), np.uint8)  # bottom row first, as GL reads
         self._patch = np.empty(self.width * self.height * 3, np.uint8)
-        self._single = self._context(MSAA_SAMPLES if antialias else 0)
-        self._multi = None
-        if antialias and regions and not shadows:
-            self._multi, self._single = self._single, self._context(0)
+        # One pass draws with this context (4× multisampled if antialiased), and so do the rectangles;
+        # the floor pass with a one-sample context of its own.
+        self._one_pass = self._context(MSAA_SAMPLES if antialias else 0)
+        self._floor_pass = self._context(0) if antialias and regions and not shadows else None
+        if self._floor_pass is not None:
             self._plan_regions()
         self.stages: dict[str, float] | None = None  #: a dict: CPU-seconds by stage are added to it
         self._clock = 0.0
@@ -205,7 +207,7 @@ class FrameRenderer:
             n_floor += 1
         others = kinds[n_floor:]
         if n_floor == 0 or any(t == plane or o != geom for t, o, _ in others):
-            self._multi, self._single = None, self._multi  # one multisampled pass
+            self._floor_pass = None  # one multisampled pass
             return
         self._n_geoms, self._n_floor = len(kinds), n_floor
         # One rectangle a robot, cube or other tree of bodies (their geoms overlap on screen anyway),
@@ -245,7 +247,7 @@ class FrameRenderer:
         mujoco.mjv_updateScene(m, d, self.option, None, self.camera, mujoco.mjtCatBit.mjCAT_ALL.value, scn)
         self._mark("scene (mj_forward, mjv_updateScene)")
         rects = None
-        if self._multi is not None and scn.ngeom == self._n_geoms:
+        if self._floor_pass is not None and scn.ngeom == self._n_geoms:
             corners = d.geom_xpos[self._ids, None, :] + np.einsum(
                 "gij,gkj->gki", d.geom_xmat[self._ids].reshape(-1, 3, 3), self._local
             )
@@ -257,27 +259,26 @@ class FrameRenderer:
             self._mark("rectangles (project, merge)")
         frame = self._frame
         if rects is None:  # one pass, multisampled if antialiased
-            context = self._single if self._multi is None else self._multi
-            mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, context)
-            mujoco.mjr_render(self._full, scn, context)
+            mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._one_pass)
+            mujoco.mjr_render(self._full, scn, self._one_pass)
             self._mark("one pass: draw")
-            mujoco.mjr_readPixels(frame, None, self._full, context)
+            mujoco.mjr_readPixels(frame, None, self._full, self._one_pass)
             self._mark("one pass: resolve + read back")
         else:
             self._draw_by_regions(rects)
 
     def _draw_by_regions(self, rects: list[tuple[int, int, int, int]]) -> None:
         mujoco, scn, frame = self.mujoco, self.scene, self._frame
-        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._single)
+        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._floor_pass)
         n_geoms, scn.ngeom = scn.ngeom, self._n_floor
         try:
-            mujoco.mjr_render(self._full, scn, self._single)
+            mujoco.mjr_render(self._full, scn, self._floor_pass)
         finally:
             scn.ngeom = n_geoms
         self._mark("floor pass: draw")
-        mujoco.mjr_readPixels(frame, None, self._full, self._single)
+        mujoco.mjr_readPixels(frame, None, self._full, self._floor_pass)
         self._mark("floor pass: read back")
-        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._multi)
+        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._one_pass)
         eyes = list(scn.camera)
         saved = [(e.frustum_center, e.frustum_bottom, e.frustum_top) for e in eyes]
         try:
@@ -288,10 +289,10 @@ class FrameRenderer:
                     e.frustum_bottom, e.frustum_top = bottom + y0 * pixel, bottom + y1 * pixel
                     e.frustum_center = center + (0.5 * (x0 + x1) - 0.5 * self.width) * pixel
                 viewport = mujoco.MjrRect(0, 0, w, h)
-                mujoco.mjr_render(viewport, scn, self._multi)
+                mujoco.mjr_render(viewport, scn, self._one_pass)
                 self._mark("regions 4×: draw")
                 patch = self._patch[: w * h * 3].reshape(h, w, 3)
-                mujoco.mjr_readPixels(patch, None, viewport, self._multi)
+                mujoco.mjr_readPixels(patch, None, viewport, self._one_pass)
                 frame[y0:y1, x0:x1] = patch
                 self._mark("regions 4×: resolve + read back + paste")
                 self.regions_drawn += 1
