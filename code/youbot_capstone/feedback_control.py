@@ -506,7 +506,7 @@ def speeds_floats(
     # leaves every step of the loop exactly as without it.
     rate = singularity_rate(t2, c.singularity_gain) if c.singularity_gain else None
     while True:  # each pass blocks at least one more of the five joints: at most 6 passes
-        if null is not None:  # V_A - J_A n for the arm's part of n (columns in A: see kinematics_floats)
+        if null is not None:  # V_A - J_A n for the arm's part of n (columns in A: see youbot.arm_floats)
             rhs = [b0 - j5w * n8, b1 + (n5 + n6 + n7), b2 - (n4 + j5z * n8),
                    b3 + (dz2 * n5 + dz3 * n6 + dz4 * n7), b4 - radius * n4, b5 - (dr2 * n5 + dr3 * n6 + dr4 * n7)]
         ad2, ad3, ad4, ar2, ar3, ar4 = a2 * dz2, a3 * dz3, a4 * dz4, a2 * dr2, a3 * dr3, a4 * dr4

@@ -201,7 +201,7 @@ def chassis_frame_map(arm: tuple[float, ...]) -> NDArray[np.float64]:
 
 
 def arm_frame_jacobian(arm: tuple[float, ...]) -> NDArray[np.float64]:
-    """The 6×9 Jacobian with twists in the arm-plane frame A (see ``kinematics_floats``)."""
+    """The 6×9 Jacobian with twists in the arm-plane frame A (see ``arm_floats``)."""
     radius, dr2, dz2, dr3, dz3, dr4, dz4 = arm[12:]
     J = np.zeros((6, 9))
     J[:, :4] = chassis_frame_map(arm) @ F
@@ -225,7 +225,7 @@ def end_effector_pose(config: npt.ArrayLike) -> NDArray[np.float64]:
     Example Input: ``end_effector_pose([0, 0, 0, 0, 0, 0.2, -1.6, 0, 0, 0, 0, 0])``
     Output: ``[[0.170, 0, 0.985, 0.387], [0, 1, 0, 0], [-0.985, 0, 0.170, 0.570], [0, 0, 0, 1]]``
     """
-    T, _ = kinematics_floats(_config_list(config))
+    T = pose_floats(_config_list(config))
     return np.array([*T, (0.0, 0.0, 0.0, 1.0)])
 
 
