@@ -99,16 +99,16 @@ DRIVE_SPEED = 0.75
 #: drive), by ``python code/benchmarks/calibrate_throw.py``, which prints these rows.  Rows (s, x, y).
 #: ``landing_in_swing_frame`` fits a cubic in s to each column (residuals ≤ 2 mm: README, "Throw").
 CALIBRATION: tuple[tuple[float, float, float], ...] = (
-    (0.55, 0.7138, 0.0071),
+    (0.55, 0.7148, 0.0061),
     (0.60, 0.8004, 0.0069),
     (0.65, 0.8869, 0.0068),
-    (0.70, 0.9735, 0.0059),
-    (0.75, 1.0586, 0.0091),
+    (0.70, 0.9737, 0.0059),
+    (0.75, 1.0587, 0.0091),
     (0.80, 1.1426, 0.0088),
-    (0.85, 1.2247, 0.0085),
+    (0.85, 1.2247, 0.0084),
     (0.90, 1.3047, 0.0081),
-    (0.95, 1.3823, 0.0078),
-    (1.00, 1.4570, 0.0088),
+    (0.95, 1.3820, 0.0078),
+    (1.00, 1.4571, 0.0087),
 )
 
 
