@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from ..collision import min_clearance
+from ..collision import lowest_clearance, min_clearance
 from ..lie import rotation_angle
 from ..next_state import odometry_many
 from ..youbot import (
@@ -141,9 +141,10 @@ def joint_limits(f: Facts, *, required: bool = True) -> Result:
 
 
 def self_collision(f: Facts, *, required: bool = True) -> Result:
-    clear = min_clearance(f.C[:, 3:8])
-    low = float(clear.min())
-    where = f"; they meet from line {int(np.flatnonzero(clear < 0.0)[0])}" if low < 0.0 else ""
+    low = lowest_clearance(f.C[:, 3:8])  # min_clearance(...).min(), without every pair on every line
+    where = ""
+    if low < 0.0:
+        where = f"; they meet from line {int(np.flatnonzero(min_clearance(f.C[:, 3:8]) < 0.0)[0])}"
     return judge("self_collision", to_mm(low), 0.0,
                  "the arm keeps {figure} mm from the chassis and itself (capsule model" + where + ")",
                  unit="mm", fmt=".0f", at_least=True, required=required,
