@@ -16,11 +16,16 @@ machine that runs it: the sweep can run in a local process pool (the default) or
 distributed cluster (``scheduler``), and both give the same summary, failure files and exit status.
 
 Results stream into a ``Summary`` as they arrive: it keeps counts, the worst value of each figure and
-the failures, never a task's CSV, so memory does not grow with N beyond a few bytes a task.
+the failures, never a task's CSV, so memory does not grow with N beyond a few bytes a task.  A
+worker sends back only what the summary and tasks.jsonl need (verdict, problems, figures: about
+0.6 kB); the task file of a failure is generated again where it is reported (``task_toml``), and
+tasks.jsonl is written line by line as the records arrive, in task order.
 """
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import json
 import math
 import os
@@ -44,6 +49,7 @@ __all__ = [
     "random_task_dict",
     "run_one",
     "run_sweep",
+    "task_toml",
     "SchedulerError",
     "CLUSTER_HINT",
 ]
@@ -60,6 +66,12 @@ CLUSTER_HINT = 'sweeps on a Dask cluster need the cluster extra: pip install -e 
 CONNECT_TIMEOUT = 5.0
 #: Failures printed in full after the summary (all of them are saved with --out).
 PRINTED_FAILURES = 20
+#: The garbage collector's thresholds while tasks run: a control loop allocates about a container a
+#: step that lives until the run ends, so the default (700, 10, 10) collects ~25 times a task and
+#: walks every object of the process (numpy's, the modules') at each full collection.  Nothing a
+#: task makes is cyclic, so collecting rarely only saves time (3-4 % of a task); the modules'
+#: objects are also frozen out of the collector (``gc.freeze``) once the imports are done.
+GC_THRESHOLDS = (50_000, 20, 20)
 
 
 class SchedulerError(RuntimeError):
@@ -137,10 +149,26 @@ class SweepOutcome:
         return {"index": self.index, "ok": self.ok, "problems": self.problems, "figures": figures}
 
 
+def _task_dict(seed: int, index: int, options: SweepOptions) -> dict[str, Any]:
+    if options.throw:
+        from .throw.sweep import random_throw_task_dict
+
+        return random_throw_task_dict(seed, index)
+    return random_task_dict(seed, index, options.obstacles)
+
+
+def task_toml(seed: int, index: int, options: SweepOptions | bool = False) -> str:
+    """The task file of task ``(seed, index)`` with ``options`` (what a failure is saved as)."""
+    if isinstance(options, bool):
+        options = SweepOptions(physics=options)
+    return dumps_toml(_task_dict(seed, index, options))
+
+
 def run_one(args: tuple[int, int, SweepOptions | bool]) -> SweepOutcome:
     """Generate, run and check task ``(seed, index)`` with ``options`` (a bool means ``physics``).
 
     A pure function of its argument, top-level so worker processes (and Dask workers) can call it.
+    The outcome carries the task file's text only if the task failed (``task_toml`` makes it again).
     """
     from .check import check_csv
     from .simulation import simulate
@@ -149,12 +177,7 @@ def run_one(args: tuple[int, int, SweepOptions | bool]) -> SweepOutcome:
     if isinstance(options, bool):
         options = SweepOptions(physics=options)
     t0 = time.perf_counter()
-    if options.throw:
-        from .throw.sweep import random_throw_task_dict
-
-        data = random_throw_task_dict(seed, index)
-    else:
-        data = random_task_dict(seed, index, options.obstacles)
+    data = _task_dict(seed, index, options)
     toml = dumps_toml(data)
     try:
         task = parse_task(data, source=f"sweep:{seed}:{index}", text=toml)
@@ -180,7 +203,8 @@ def run_one(args: tuple[int, int, SweepOptions | bool]) -> SweepOutcome:
         problems, figures = [f"{type(exc).__name__}: {exc}"], {}
         if type(exc).__name__ == "NoPathError":
             return SweepOutcome(index, False, problems, figures, toml, time.perf_counter() - t0, True)
-    return SweepOutcome(index, not problems, problems, figures, toml, time.perf_counter() - t0)
+    return SweepOutcome(index, not problems, problems, figures, "" if not problems else toml,
+                        time.perf_counter() - t0)
 
 
 # --- the summary ---------------------------------------------------------------------------------
@@ -283,13 +307,38 @@ class Summary:
 # --- executors -------------------------------------------------------------------------------------
 
 
+def _worker_start() -> None:
+    """Each local worker process, once: the imports a task needs done, then the collector tuned."""
+    from . import check, simulation  # noqa: F401  (imported once, before the first task's clock)
+
+    gc.freeze()
+    gc.set_threshold(*GC_THRESHOLDS)
+
+
+@contextlib.contextmanager
+def _tuned_gc() -> Iterator[None]:
+    """``_worker_start``'s collector settings in this process, restored afterwards."""
+    before = gc.get_threshold()
+    gc.freeze()
+    gc.set_threshold(*GC_THRESHOLDS)
+    try:
+        yield
+    finally:
+        gc.set_threshold(*before)
+        gc.unfreeze()
+
+
 def _local(work: list[tuple[int, int, SweepOptions]], jobs: int) -> Iterator[SweepOutcome]:
     if jobs <= 1:
-        for w in work:
-            yield run_one(w)
+        with _tuned_gc():
+            for w in work:
+                yield run_one(w)
         return
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
-        yield from pool.map(run_one, work, chunksize=max(1, min(16, len(work) // (8 * jobs) or 1)))
+    # Chunks of a few tasks: a chunk costs ~0.2 ms to send and collect, and small chunks keep both
+    # processes busy to the end (a task takes 50-150 ms).
+    chunk = max(1, min(4, len(work) // (8 * jobs)))
+    with ProcessPoolExecutor(max_workers=jobs, initializer=_worker_start) as pool:
+        yield from pool.map(run_one, work, chunksize=chunk)
 
 
 def connect(address: str, timeout: float = CONNECT_TIMEOUT) -> Any:
@@ -354,27 +403,31 @@ def run_sweep(n: int, *, seed: int = 0, jobs: int = 1, physics: bool = False, ou
     t0 = time.perf_counter()
     summary = Summary(n)
     show = progress and n > 1
-    records: dict[int, dict[str, Any]] = {}
-    try:
-        source: Iterable[SweepOutcome] = _local(work, jobs) if client is None else _dask(work, client)
-        for o in source:
-            summary.add(o)
-            if on_outcome is not None:
-                on_outcome(o)
-            if out is not None:
-                records[o.index] = o.record()
-            if show:
-                print(_bar(summary.done, n, len(summary.failures), t0), end="", file=sys.stderr, flush=True)
-    finally:
-        if client is not None:
-            client.close()
+    with contextlib.ExitStack() as stack:
+        records = stack.enter_context(_RecordWriter(out / "tasks.jsonl")) if out is not None else None
+        try:
+            source: Iterable[SweepOutcome] = _local(work, jobs) if client is None else _dask(work, client)
+            for o in source:
+                summary.add(o)
+                if on_outcome is not None:
+                    on_outcome(o)
+                if records is not None:
+                    records.add(o.index, o.record())
+                if show:
+                    print(_bar(summary.done, n, len(summary.failures), t0), end="", file=sys.stderr, flush=True)
+        finally:
+            if client is not None:
+                client.close()
     if show:
         print(file=sys.stderr)
     elapsed = time.perf_counter() - t0
     failures = sorted(summary.failures, key=lambda o: o.index)
+    for o in failures:
+        if not o.toml:  # the worker sends a task file only with a failure it found itself
+            o.toml = task_toml(seed, o.index, opts)
     report = summary.lines(elapsed)
     if out is not None:
-        _write_outputs(out, seed, summary, failures, records)
+        _write_outputs(out, seed, summary, failures)
     print("\n".join(report))
     for o in failures[:PRINTED_FAILURES]:
         where = f" (saved as {out / 'failures' / _failure_name(seed, o.index)})" if out else ""
@@ -386,16 +439,43 @@ def run_sweep(n: int, *, seed: int = 0, jobs: int = 1, physics: bool = False, ou
     return 0 if not failures else 1
 
 
-def _write_outputs(out: Path, seed: int, summary: Summary, failures: list[SweepOutcome],
-                   records: dict[int, dict[str, Any]]) -> None:
-    """sweep.txt without timings (it reproduces), tasks.jsonl in task order, the failing task files."""
+class _RecordWriter:
+    """tasks.jsonl written as the records arrive, in task order (a record that arrives early waits
+    for the ones before it), to a temporary name renamed into place when every task has reported."""
+
+    def __init__(self, path: Path) -> None:
+        self.path, self.tmp = path, path.with_name(f".{path.name}.partial")
+        self.next = 0
+        self.waiting: dict[int, dict[str, Any]] = {}
+
+    def __enter__(self) -> _RecordWriter:
+        self.file = open(self.tmp, "w", encoding="utf-8")
+        return self
+
+    def add(self, index: int, record: dict[str, Any]) -> None:
+        if index < self.next or index in self.waiting:  # a rescheduled task reported twice
+            return
+        self.waiting[index] = record
+        while self.next in self.waiting:
+            self.file.write(json.dumps(self.waiting.pop(self.next), sort_keys=True, allow_nan=False) + "\n")
+            self.next += 1
+
+    def __exit__(self, kind: object, *_: object) -> None:
+        for i in sorted(self.waiting):  # only if some task never reported (an interrupted sweep)
+            self.file.write(json.dumps(self.waiting[i], sort_keys=True, allow_nan=False) + "\n")
+        self.file.close()
+        if kind is None:
+            os.replace(self.tmp, self.path)
+        else:
+            self.tmp.unlink(missing_ok=True)
+
+
+def _write_outputs(out: Path, seed: int, summary: Summary, failures: list[SweepOutcome]) -> None:
+    """sweep.txt without timings (it reproduces) and the failing task files (tasks.jsonl is streamed)."""
     if failures:
         (out / "failures").mkdir(parents=True, exist_ok=True)
     for o in failures:
         (out / "failures" / _failure_name(seed, o.index)).write_text(o.toml)
-    with open(out / "tasks.jsonl", "w", encoding="utf-8") as f:
-        for i in sorted(records):
-            f.write(json.dumps(records[i], sort_keys=True, allow_nan=False) + "\n")
     (out / "sweep.txt").write_text("\n".join(summary.lines()) + "\n")
 
 
