@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 from ..lie import se3_inv
 from ..planning import cube_pose
 from ..task import Task
-from ..youbot import DT, end_effector_poses
+from ..youbot import DT, GRIPPER_LINES, end_effector_poses
 
 __all__ = [
     "PASS", "FAIL", "REPORTED", "Limit", "Result", "Verdict", "Facts", "GripperEvent", "Criterion",
@@ -195,6 +195,33 @@ class Facts:
         return end_effector_poses(self.C)
 
     @cached_property
+    def _span(self) -> tuple[int, NDArray[np.float64]]:
+        """(first line, T_se of the lines from it) over the lines the grasp and release criteria
+        read: from the close to the end of the hold after the open (about half the CSV)."""
+        assert self.close is not None
+        end = min(len(self.C), (self.open if self.open is not None else self.close) + GRIPPER_LINES)
+        return self.close, end_effector_poses(self.C[self.close : end])
+
+    def poses_of(self, first: int, end: int) -> NDArray[np.float64]:
+        """T_se of lines ``first`` to ``end - 1`` (the same floats as ``poses[first:end]``: each
+        line's pose is computed on its own), computing only the span the criteria need."""
+        if "poses" in self.__dict__:
+            return self.poses[first:end]
+        lo, T = self._span
+        if lo <= first and end - lo <= len(T):
+            return T[first - lo : end - lo]
+        return self.poses[first:end]
+
+    def pose(self, line: int) -> NDArray[np.float64]:
+        """T_se of one line (``poses[line]``)."""
+        return self.poses_of(line, line + 1)[0]
+
+    @cached_property
+    def rates(self) -> NDArray[np.float64]:
+        """|Δ| / Δt of the arm joints and wheels between lines, (N - 1, 9) [rad/s]."""
+        return np.abs(np.diff(self.C[:, 3:12], axis=0)) / DT
+
+    @cached_property
     def cube_start(self) -> NDArray[np.float64]:
         return cube_pose(self.task.cube_initial)
 
@@ -206,7 +233,7 @@ class Facts:
     def T_ec(self) -> NDArray[np.float64]:
         """The cube in {e} from the close on: where it was, centred along y_e by the closing fingers."""
         assert self.close is not None
-        T_ec = se3_inv(self.poses[self.close]) @ self.cube_start
+        T_ec = se3_inv(self.pose(self.close)) @ self.cube_start
         T_ec[1, 3] = 0.0
         return T_ec
 
@@ -214,7 +241,7 @@ class Facts:
     def carried(self) -> NDArray[np.float64]:
         """T_sc of the rigidly carried cube from the close to the open (inclusive)."""
         assert self.close is not None and self.open is not None
-        return self.poses[self.close : self.open + 1] @ self.T_ec
+        return self.poses_of(self.close, self.open + 1) @ self.T_ec
 
     def held_lines(self, line: int) -> int:
         """How many lines from ``line`` on keep the gripper value of ``line``."""

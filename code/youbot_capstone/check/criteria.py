@@ -18,7 +18,6 @@ from ..next_state import odometry_many
 from ..youbot import (
     CUBE_SIZE,
     DEFAULT_JOINT_LIMITS,
-    DT,
     GRIPPER_LINES,
     GRIPPER_MAX_OPENING,
 )
@@ -109,18 +108,14 @@ def odometry(f: Facts, *, required: bool = True) -> Result:
                  fmt=".2e", required=required, figures={"odometry_error": err})
 
 
-def _rates(f: Facts) -> np.ndarray:
-    return np.abs(np.diff(f.C[:, 3:12], axis=0)) / DT
-
-
 def joint_speed(f: Facts, *, required: bool = True) -> Result:
-    v, top = float(_rates(f)[:, 0:5].max()), f.task.max_joint_speed
+    v, top = float(f.rates[:, 0:5].max()), f.task.max_joint_speed
     return judge("joint_speed", v, top, "an arm joint moves at up to {figure} rad/s", unit="rad/s", fmt=".3f",
                  failing=not v <= top + SPEED_SLACK, required=required, figures={"max_joint_speed": v})
 
 
 def wheel_speed(f: Facts, *, required: bool = True) -> Result:
-    v, top = float(_rates(f)[:, 5:9].max()), f.task.max_wheel_speed
+    v, top = float(f.rates[:, 5:9].max()), f.task.max_wheel_speed
     return judge("wheel_speed", v, top, "a wheel turns at up to {figure} rad/s", unit="rad/s", fmt=".3f",
                  failing=not v <= top + SPEED_SLACK, required=required, figures={"max_wheel_speed": v})
 
@@ -191,9 +186,8 @@ def held_open(f: Facts, *, required: bool = True) -> Result | None:
 def _still(f: Facts, line: int | None, what: str, name: str, key: str, required: bool) -> Result | None:
     if line is None:
         return None
-    T = f.poses
-    end = min(len(T) - 1, line + GRIPPER_LINES - 1)
-    moved = to_mm(np.linalg.norm(T[line : end + 1, :3, 3] - T[line, :3, 3], axis=1).max())
+    T = f.poses_of(line, min(len(f.C), line + GRIPPER_LINES))
+    moved = to_mm(np.linalg.norm(T[:, :3, 3] - T[0, :3, 3], axis=1).max())
     return judge(name, moved, _P["hold_motion"], f"{{{{e}}}} moves {{figure}} mm while the "
                  f"gripper {what}", required=required, figures={key: moved})
 
@@ -220,7 +214,7 @@ def no_later_change(f: Facts) -> Result | None:
 
 
 def _grasp_offset(f: Facts) -> np.ndarray:
-    return f.poses[f.close][:3, 3] - f.cube_start[:3, 3]
+    return f.pose(f.close)[:3, 3] - f.cube_start[:3, 3]
 
 
 def grasp_horizontal(f: Facts) -> Result | None:
@@ -242,7 +236,7 @@ def grasp_vertical(f: Facts) -> Result | None:
 
 def closing_axis_off_faces(f: Facts) -> float:
     """[°] the closing axis y_e at the close from the nearest pair of the cube's side faces."""
-    ye, R = f.poses[f.close][:3, 1], f.cube_start[:3, :3]
+    ye, R = f.pose(f.close)[:3, 1], f.cube_start[:3, :3]
     face_cos = max(abs(float(ye @ R[:, 0])), abs(float(ye @ R[:, 1])))
     return math.degrees(math.acos(min(1.0, face_cos)))
 
@@ -258,7 +252,7 @@ def grasp_axis(f: Facts, *, required: bool = True) -> Result | None:
 def grasp_pitch(f: Facts) -> Result | None:
     if f.close is None:
         return None
-    ze = f.poses[f.close][:3, 2]
+    ze = f.pose(f.close)[:3, 2]
     pitch = math.acos(max(-1.0, min(1.0, float(ze[2]))))  # the approach axis's angle from straight up
     v = math.degrees(abs(pitch - f.task.grasp_pitch))
     return judge("grasp_pitch", v, _P["grasp_pitch"], "approach axis {figure}° off the planned pitch",

@@ -34,7 +34,7 @@ NOTE = ("Scene 6 rules: the physics replay (youbot-capstone replay TASK --csv FI
 
 def _cube_in_e(f: Facts) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """The cube's centre in {e} at the close, and its half-extents along x_e, y_e, z_e."""
-    T_ec = se3_inv(f.poses[f.close]) @ f.cube_start
+    T_ec = se3_inv(f.pose(f.close)) @ f.cube_start
     h = CUBE_SIZE / 2 * np.abs(T_ec[:3, :3]).sum(axis=1)
     return T_ec[:3, 3], h
 
@@ -74,7 +74,7 @@ def grasp_pose(f: Facts) -> Result | None:
     """Reported: {e} at the close against the cube's start (horizontal offset, height, approach, faces)."""
     if f.close is None:
         return None
-    Te = f.poses[f.close]
+    Te = f.pose(f.close)
     d = Te[:3, 3] - f.cube_start[:3, 3]
     horizontal, height = to_mm(math.hypot(d[0], d[1])), to_mm(d[2])
     down = math.degrees(math.acos(max(-1.0, min(1.0, -float(Te[2, 2])))))
