@@ -68,6 +68,12 @@ def test_lowest_clearance_of_a_still_arm_and_of_one_line():
     assert lowest_clearance(theta[:1]) == min_clearance(theta[:1])[0]
 
 
+def test_a_line_that_is_not_finite_makes_the_lowest_clearance_nan_as_before():
+    theta = _walk(400, 0.001)
+    theta[123, 1] = np.nan
+    assert np.isnan(min_clearance(theta).min()) and np.isnan(lowest_clearance(theta))
+
+
 def test_the_reach_bounds_every_point_s_motion():
     """The Lipschitz constants: no axis point moves more than Σ R_k |Δθ_k| (sampled)."""
     a = RNG.uniform(*WIDE, (20000, 5))

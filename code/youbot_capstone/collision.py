@@ -219,7 +219,7 @@ def lowest_clearance(theta: npt.ArrayLike) -> float:
     """
     th = np.atleast_2d(np.asarray(theta, dtype=float))
     n, m = len(th), _ANCHOR_STRIDE
-    if n <= 2 * m:
+    if n <= 2 * m or not np.isfinite(th).all():  # (a NaN makes the minimum NaN: no bound holds)
         return float(min_clearance(th).min())
     P = _axis_points(th)
     anchors = np.arange(0, n, m)
