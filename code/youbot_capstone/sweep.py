@@ -18,8 +18,8 @@ distributed cluster (``scheduler``), and both give the same summary, failure fil
 Results stream into a ``Summary`` as they arrive: it keeps counts, the worst value of each figure and
 the failures, never a task's CSV, so memory does not grow with N beyond a few bytes a task.  A
 worker sends back only what the summary and tasks.jsonl need (verdict, problems, figures: about
-0.6 kB); the task file of a failure is generated again where it is reported (``task_toml``), and
-tasks.jsonl is written line by line as the records arrive, in task order.
+0.75 kB pickled); the task file of a failure is generated again where it is reported
+(``task_toml``), and tasks.jsonl is written line by line as the records arrive, in task order.
 """
 
 from __future__ import annotations
@@ -68,9 +68,10 @@ CONNECT_TIMEOUT = 5.0
 PRINTED_FAILURES = 20
 #: The garbage collector's thresholds while tasks run: a control loop allocates about a container a
 #: step that lives until the run ends, so the default (700, 10, 10) collects ~25 times a task and
-#: walks every object of the process (numpy's, the modules') at each full collection.  Nothing a
-#: task makes is cyclic, so collecting rarely only saves time (3-4 % of a task); the modules'
-#: objects are also frozen out of the collector (``gc.freeze``) once the imports are done.
+#: walks every object of the process (numpy's, the modules') at each full collection.  A task's
+#: lists and tuples hold no cycles (reference counting frees them), so collecting rarely only saves
+#: time (3-4 % of a task); the modules' objects are also frozen out of the collector (``gc.freeze``)
+#: once the imports are done.
 GC_THRESHOLDS = (50_000, 20, 20)
 
 
@@ -334,8 +335,9 @@ def _local(work: list[tuple[int, int, SweepOptions]], jobs: int) -> Iterator[Swe
             for w in work:
                 yield run_one(w)
         return
-    # Chunks of a few tasks: a chunk costs ~0.2 ms to send and collect, and small chunks keep both
-    # processes busy to the end (a task takes 50-150 ms).
+    # Chunks of a few tasks: each chunk is one round trip through the pool's pipes, and small chunks
+    # keep every process busy to the end (a task takes 50-150 ms; 16-task chunks left up to 2 s of
+    # one worker's tail alone).
     chunk = max(1, min(4, len(work) // (8 * jobs)))
     with ProcessPoolExecutor(max_workers=jobs, initializer=_worker_start) as pool:
         yield from pool.map(run_one, work, chunksize=chunk)
