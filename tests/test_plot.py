@@ -40,3 +40,28 @@ def test_grid_lines_are_at_the_ticks_drawn_and_only_inside_the_view(default_resu
         marks = [c for c in ax.collections if c.get_zorder() == 2]
         assert len(marks) == 1
         np.testing.assert_allclose([s[0][0] for s in marks[0].get_segments()], np.array(lines) * 0.01, atol=1e-12)
+
+
+def test_a_y_label_that_would_be_cut_off_widens_the_left_margin(default_result):
+    """Tick labels of three decimals (a linear error within ±2 cm) push "linear error [m]" past the
+    fixed left margin: the PNG's draw sees it and widens the margin, for the PNG and then the PDF."""
+    import dataclasses
+
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    fig = outputs.error_plot(default_result)
+    outputs._figure_bytes(fig, "png")
+    assert fig.subplotpars.left == outputs._MARGINS["left"]  # the committed plots keep their margins
+    xerr = default_result.xerr.copy()
+    xerr[:, 3:] = xerr[:, 3:] * 0.03 - 0.0125
+    narrow = outputs.error_plot(dataclasses.replace(default_result, xerr=xerr))
+    canvas = FigureCanvasAgg(narrow)
+    canvas.draw()
+    assert min(ax.yaxis.label.get_window_extent(canvas.get_renderer()).x0 for ax in narrow.axes) < 0  # cut off
+    outputs._figure_bytes(narrow, "png")
+    assert narrow.subplotpars.left > outputs._MARGINS["left"]
+    for dpi in (72, outputs.PLOT_DPI):  # the PDF's points and the PNG's pixels
+        narrow.dpi = dpi
+        canvas = FigureCanvasAgg(narrow)
+        canvas.draw()
+        assert min(ax.yaxis.label.get_window_extent(canvas.get_renderer()).x0 for ax in narrow.axes) > 0

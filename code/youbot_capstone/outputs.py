@@ -219,6 +219,8 @@ def _figure_bytes(fig: Figure, fmt: str) -> bytes:
     canvas = FigureCanvasAgg(fig)
     with _dpi(fig, PLOT_DPI):
         canvas.draw()
+        if _widen_left_margin(fig, canvas.get_renderer()):
+            canvas.draw()
         rgba = Image.frombuffer("RGBA", canvas.get_width_height(), canvas.buffer_rgba(), "raw", "RGBA", 0, 1)
     info = PngImagePlugin.PngInfo()
     for key, value in (("Software", f"Matplotlib version{matplotlib.__version__}, https://matplotlib.org/"),
@@ -226,6 +228,18 @@ def _figure_bytes(fig: Figure, fmt: str) -> bytes:
         info.add_text(key, value)
     rgba.convert("RGB").save(buf, format="png", compress_level=3, pnginfo=info, dpi=(PLOT_DPI, PLOT_DPI))
     return buf.getvalue()
+
+
+def _widen_left_margin(fig: Figure, renderer: object, pad: float = 3.0) -> bool:
+    """Whether a y-axis label of the last draw stuck out of the figure's left edge (the fixed
+    ``_MARGINS`` fit tick labels of up to two decimals; e.g. ``-0.015`` needs more); if so, the left
+    margin is widened to keep ``pad`` pixels free, for the next draw.  Measured on the draw that was
+    made anyway, so a plot that fits costs nothing more."""
+    x0 = min(ax.yaxis.label.get_window_extent(renderer).x0 for ax in fig.axes)
+    if x0 >= 0.0:
+        return False
+    fig.subplots_adjust(left=fig.subplotpars.left + (pad - x0) / fig.bbox.width)
+    return True
 
 
 @contextlib.contextmanager
@@ -441,11 +455,12 @@ def render_outputs(result: Result, verdict: Verdict, *, command: str, folder: st
     command, folder = safe_text(command), safe_text(folder)
     title = f"{folder}: {controller_name(result)}, Kp = {_gain_text(result.task.Kp)}, Ki = {_gain_text(result.task.Ki)}"
     fig = error_plot(result, title)
+    png = _figure_bytes(fig, "png")  # first: its draw also widens the left margin if a label needs it
     return {
         CSV_NAME: (csv_text(result.configs) if csv is None else csv).encode(),
         XERR_NAME: xerr_text(result.xerr).encode(),
         PLOT_NAME: _figure_bytes(fig, "pdf"),
-        PNG_NAME: _figure_bytes(fig, "png"),
+        PNG_NAME: png,
         LOG_NAME: log_text(result, verdict, command, physics).encode(),
         README_NAME: readme_text(result, verdict, folder, physics).encode(),
     }
