@@ -26,7 +26,6 @@ import modern_robotics as mr
 import numpy as np
 
 from youbot_capstone import youbot as yb
-from youbot_capstone.lie import relative_twists
 from youbot_capstone.planning import plan_task
 from youbot_capstone.simulation import control_constants, control_step_floats, simulate
 from youbot_capstone.task import default_task
@@ -90,7 +89,7 @@ def fast_loop(task, clock=time.process_time) -> tuple[float, int, list[float]]:
     plan = plan_task(task)
     c = control_constants(task, plan)
     T = rows_to_transforms(plan.reference(task.k))
-    Vd, Tl = relative_twists(T, c.dt).tolist(), T[:, :3].tolist()
+    Vd, Tl = plan.feedforward(T, task.k, c.midpoint).tolist(), T[:, :3].tolist()  # as simulate feeds them
     still = plan.base_still_steps(task.k)
     targets = plan.configuration_targets(task.k) or [None] * len(Vd)
     cfg, integral, qdot = task.robot_initial[:12].tolist(), [0.0] * 6, None

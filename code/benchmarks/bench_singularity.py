@@ -11,16 +11,13 @@ same machine load; absolute figures drift with the load, the differences are the
 from __future__ import annotations
 
 import argparse
-import time
 
 import numpy as np
+from bench_control_loop import fast_loop  # this folder's kernel driver (the script's directory is on sys.path)
 
-from youbot_capstone.lie import relative_twists
 from youbot_capstone.manipulability import ACTIVE_BELOW, elbow_manipulability
-from youbot_capstone.planning import plan_task
-from youbot_capstone.simulation import control_constants, control_step_floats, simulate
+from youbot_capstone.simulation import simulate
 from youbot_capstone.task import parse_task
-from youbot_capstone.trajectory_generator import rows_to_transforms
 
 TASKS = {
     "default task": {},
@@ -39,17 +36,8 @@ def with_gain(data: dict, gain: float) -> dict:
 
 def kernel_seconds(task) -> float:
     """CPU seconds per control step of ``simulate``'s kernel over the whole reference of ``task``."""
-    plan = plan_task(task)
-    c = control_constants(task, plan)
-    T = rows_to_transforms(plan.reference(task.k))
-    Vd, Tl = relative_twists(T, c.dt).tolist(), T[:, :3].tolist()
-    still = plan.base_still_steps(task.k)
-    targets = plan.configuration_targets(task.k) or [None] * len(Vd)
-    cfg, integral, qdot = task.robot_initial[:12].tolist(), [0.0] * 6, None
-    t0 = time.process_time()
-    for i in range(len(Vd)):
-        cfg, _, integral, qdot, _, _ = control_step_floats(c, cfg, Tl[i], Vd[i], integral, targets[i], still[i], qdot)
-    return (time.process_time() - t0) / len(Vd)
+    seconds, steps, _ = fast_loop(task)
+    return seconds / steps
 
 
 def main(argv: list[str] | None = None) -> int:
