@@ -21,7 +21,7 @@ eigen-decomposition decide which directions to drop.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from math import cos, remainder, sin, tau
 from operator import truediv
 from typing import NamedTuple
@@ -261,7 +261,7 @@ class ControlConstants:
     configuration target; 0: no null motion); ``singularity_gain`` the gain [1/s] of the null-space term
     that keeps the elbow away from straight (``manipulability``; 0: off); ``midpoint`` whether the
     loop evaluates J_e at each step's predicted midpoint (``simulation.control_step_floats``) and
-    ``half_dt`` ½Δt for it; ``max_speed2`` the squared speed limits.
+    ``half_dt`` ½Δt for it; ``max_speed2`` the squared speed limits (these two derived, not passed).
     """
 
     dt: float
@@ -278,8 +278,12 @@ class ControlConstants:
     posture_gain: float
     singularity_gain: float = 0.0
     midpoint: bool = True
-    half_dt: float = 0.005
-    max_speed2: tuple[float, ...] | None = None
+    half_dt: float = field(init=False)  # derived from dt and max_speed (__post_init__), never passed
+    max_speed2: tuple[float, ...] | None = field(init=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "half_dt", 0.5 * self.dt)
+        object.__setattr__(self, "max_speed2", None if self.max_speed is None else tuple(m * m for m in self.max_speed))
 
     @classmethod
     def make(
@@ -322,8 +326,7 @@ class ControlConstants:
             posture=None if posture is None or posture_gain == 0.0 else tuple(np.asarray(posture, float).tolist()),
             posture_gain=float(posture_gain),
             singularity_gain=float(singularity_gain),
-            midpoint=bool(midpoint), half_dt=0.5 * float(dt),
-            max_speed2=None if speed is None else tuple(m * m for m in speed),
+            midpoint=bool(midpoint),
         )
 
 
