@@ -145,14 +145,14 @@ def test_configuration_targets_pull_the_chassis_in_the_null_space():
     from youbot_capstone.lie import relative_twists
 
     Vd = relative_twists(T, 0.01).tolist()
-    Tl = T[:, :3].tolist()
+    Xd = ref[:, :12].tolist()
     steps = plan2.configuration_targets(1)
     # control step i runs from line i to line i + 1: the segment's steps are a .. b - 1
     assert steps[a - 1] is None and steps[a] is not None and steps[b - 1] is not None and steps[b] is None
     cfg, integral, qdot = task.robot_initial[:12].tolist(), [0.0] * 6, None
     errors = []
     for i in range(b):
-        cfg, Xerr, integral, qdot, *_ = control_step_floats(c, cfg, Tl[i], Vd[i], integral, steps[i], False, qdot)
+        cfg, Xerr, integral, qdot, *_ = control_step_floats(c, cfg, Xd[i], Vd[i], integral, steps[i], False, qdot)
         errors.append(np.linalg.norm(Xerr))
     # closer to the target (the weighted null-space projection lets the chassis move sideways only as
     # far as the arm, 100 times dearer, can compensate: about 2 cm of the 15 here)

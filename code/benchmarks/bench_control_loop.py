@@ -26,6 +26,7 @@ import modern_robotics as mr
 import numpy as np
 
 from youbot_capstone import youbot as yb
+from youbot_capstone.feedback_control import NO_GAIN
 from youbot_capstone.planning import plan_task
 from youbot_capstone.simulation import control_constants, control_step_floats, simulate
 from youbot_capstone.task import default_task
@@ -88,15 +89,16 @@ def fast_loop(task, clock=time.process_time) -> tuple[float, int, list[float]]:
     the final configuration."""
     plan = plan_task(task)
     c = control_constants(task, plan)
-    T = rows_to_transforms(plan.reference(task.k))
-    Vd, Tl = plan.feedforward(T, task.k, c.midpoint).tolist(), T[:, :3].tolist()  # as simulate feeds them
+    ref = plan.reference(task.k)
+    Vd, Xd = plan.feedforward(rows_to_transforms(ref), task.k, c.midpoint).tolist(), ref[:, :12].tolist()  # as simulate
     still = plan.base_still_steps(task.k)
     targets = plan.configuration_targets(task.k) or [None] * len(Vd)
-    cfg, integral, qdot = task.robot_initial[:12].tolist(), [0.0] * 6, None
+    cfg, qdot = task.robot_initial[:12].tolist(), None
+    integral = None if c.Ki is NO_GAIN else [0.0] * 6
     lines = []
     t0 = clock()
     for i in range(len(Vd)):
-        cfg, _, integral, qdot, _, _ = control_step_floats(c, cfg, Tl[i], Vd[i], integral, targets[i], still[i], qdot)
+        cfg, _, integral, qdot, _, _ = control_step_floats(c, cfg, Xd[i], Vd[i], integral, targets[i], still[i], qdot)
         lines.append(cfg)
     return clock() - t0, len(Vd), cfg
 

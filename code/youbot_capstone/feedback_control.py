@@ -120,19 +120,26 @@ def gain_entries(K: float | npt.ArrayLike) -> Gain:
 
 
 def feedback_floats(
-    X: list[list[float]],
-    Xd: list[list[float]],
+    X: tuple[tuple[float, ...], ...],
+    Xd: list[float],
     Vd: list[float] | None,
     Kp: Gain,
     Ki: Gain,
     dt: float,
-    integral: list[float],
-) -> tuple[list[float], tuple[float, ...], list[float]]:
-    """The kernel of ``feedback_control`` on floats: the top three rows of X and X_d (nested
-    sequences of 4), the feedforward twist ``Vd`` (None: no feedforward term), gains as
-    ``gain_entries``.  Returns ``(V, Xerr, integral)``."""
+    integral: list[float] | None,
+) -> tuple[list[float], tuple[float, ...], list[float] | None]:
+    """The kernel of ``feedback_control`` on floats: the top three rows of X (nested sequences of 4,
+    as ``youbot.pose_floats``), X_d as the first 12 values of its reference row (r11, r12, ..., r33,
+    px, py, pz: Milestone 2's CSV layout, so the loop reads the reference without reshaping it), the
+    feedforward twist ``Vd`` (None: no feedforward term), gains as ``gain_entries``, and ∫X_err dt
+    before the step.  Returns ``(V, Xerr, integral)``.
+
+    ``integral`` None means "not kept": without an integral gain nothing reads ∫X_err, so the loop
+    passes None and saves its update (six multiply-adds a step); it comes back None.  A nonzero
+    ``Ki`` needs it.
+    """
     (a00, a01, a02, ax), (a10, a11, a12, ay), (a20, a21, a22, az) = X
-    (b00, b01, b02, bx), (b10, b11, b12, by), (b20, b21, b22, bz) = Xd
+    b00, b01, b02, b10, b11, b12, b20, b21, b22, bx, by, bz = Xd
     # E = X⁻¹ X_d = [R_Xᵀ R_d, R_Xᵀ (p_d - p_X)]
     dx, dy, dz = bx - ax, by - ay, bz - az
     e00, e01 = a00 * b00 + a10 * b10 + a20 * b20, a00 * b01 + a10 * b11 + a20 * b21
@@ -154,8 +161,11 @@ def feedback_floats(
              py * f2 - pz * f1 + e00 * v0 + e01 * v1 + e02 * v2 + p3 * e3,
              pz * f0 - px * f2 + e10 * v0 + e11 * v1 + e12 * v2 + p4 * e4,
              px * f1 - py * f0 + e20 * v0 + e21 * v1 + e22 * v2 + p5 * e5]
-    i0, i1, i2, i3, i4, i5 = integral
-    new_integral = [i0 + e0 * dt, i1 + e1 * dt, i2 + e2 * dt, i3 + e3 * dt, i4 + e4 * dt, i5 + e5 * dt]
+    if integral is None:
+        new_integral = None
+    else:
+        i0, i1, i2, i3, i4, i5 = integral
+        new_integral = [i0 + e0 * dt, i1 + e1 * dt, i2 + e2 * dt, i3 + e3 * dt, i4 + e4 * dt, i5 + e5 * dt]
     for i, j, k in p_off:  # full gains: the off-diagonal part
         V[i] += k * Xerr[j]
     if Ki is not NO_GAIN:  # + K_i ∫X_err dt (skipped, not multiplied by zero, for the zero gain)
@@ -229,7 +239,8 @@ def feedback_control(
     # the same feedforward computation as the control loop's (which does a whole reference at once)
     Vd = relative_twists(np.stack((Xd_arr, _rows(Xd_next))), dt)[0].tolist() if feedforward else None
     V, Xerr, new_integral = feedback_floats(
-        _rows(X)[:3].tolist(), Xd_arr[:3].tolist(), Vd, gain_entries(Kp), gain_entries(Ki), dt, prior
+        _rows(X)[:3].tolist(), [*Xd_arr[:3, :3].ravel().tolist(), *Xd_arr[:3, 3].tolist()], Vd, gain_entries(Kp),
+        gain_entries(Ki), dt, prior
     )
     return FeedbackResult(V=np.array(V), Xerr=np.array(Xerr), integral=np.array(new_integral))
 
@@ -346,7 +357,7 @@ def null_motion_floats(c: ControlConstants, cfg: list[float], target: list[float
         if c.posture is None:
             return None
         p1, p2, p3, p4, p5 = c.posture
-        _, _, _, t1, t2, t3, t4, t5 = cfg[:8]
+        t1, t2, t3, t4, t5 = cfg[3:8]
         return [0.0, 0.0, 0.0, 0.0, g * (p1 - t1), g * (p2 - t2), g * (p3 - t3), g * (p4 - t4), g * (p5 - t5)]
     if g == 0.0:
         return None
@@ -388,9 +399,8 @@ def truncated_pinv(J: npt.ArrayLike, tolerance: float = SV_TOLERANCE) -> NDArray
     return J.T @ _truncated_gram_inverse(J @ J.T, tolerance * tolerance)
 
 
-def _gram_solve_floats(g: tuple[float, ...], b: list[float], tol2: float, c: list[float] | None = None):
-    """``y = G⁺ b`` for the weighted Gram matrix ``G = J_A S² J_Aᵀ`` in the arm-plane frame A (and,
-    with a second right-hand side ``c``, the pair ``(G⁺ b, G⁺ c)`` from one factorisation).
+def _gram_solve_floats(g: tuple[float, ...], b: list[float], tol2: float) -> list[float]:
+    """``y = G⁺ b`` for the weighted Gram matrix ``G = J_A S² J_Aᵀ`` in the arm-plane frame A.
 
     ``g`` holds G's 13 structural nonzeros ``(g00, g02, g11, g13, g15, g22, g23, g24, g33, g34, g35,
     g44, g55)`` (indices ωx, ωy, ωz, vx, vy, vz).  In the elimination order (ωx, ωy, vz, ωz, vy, vx)
@@ -401,6 +411,9 @@ def _gram_solve_floats(g: tuple[float, ...], b: list[float], tol2: float, c: lis
     1/tol2, no singular value of J_A S is below the tolerance and ``G⁻¹ b`` is the truncated
     pseudoinverse's answer.  Otherwise (a singular or nearly singular G, e.g. the four wheel columns
     frozen: rank ≤ 5) the eigen-decomposition drops the directions below the tolerance.
+
+    One right-hand side per call: the one step that needs two (the singularity term's push) factors
+    twice, which costs less than every other step paying for a loop over right-hand sides.
     """
     g00, g02, g11, g13, g15, g22, g23, g24, g33, g34, g35, g44, g55 = g
     d0, d1 = g00, g11
@@ -416,35 +429,29 @@ def _gram_solve_floats(g: tuple[float, ...], b: list[float], tol2: float, c: lis
                 d3 = g33 - l31 * g13 - l35 * l35 * d5 - l32 * g23 - l34 * l34 * d4
                 if d3 > 0.0:
                     r0, r1, r2, r3, r4, r5 = 1.0 / d0, 1.0 / d1, 1.0 / d2, 1.0 / d3, 1.0 / d4, 1.0 / d5
-                    # the off-diagonal entries of L⁻¹ (its rows follow the elimination tree 0-2-4-3, 1-5-3)
-                    m20, m51, m42 = -l20, -l51, -l42
-                    m40, m34 = -l42 * m20, -l34
-                    m32, m35 = -(l32 + l34 * m42), -l35
-                    m31, m30 = -(l31 + l35 * m51), -(l32 * m20 + l34 * m40)
-                    trace = (r0 + r1 + (1.0 + m51 * m51) * r5 + (1.0 + m20 * m20) * r2
-                             + (1.0 + m42 * m42 + m40 * m40) * r4
-                             + (1.0 + m34 * m34 + m32 * m32 + m35 * m35 + m31 * m31 + m30 * m30) * r3)
+                    # L⁻¹'s off-diagonal entries (its rows follow the elimination tree 0-2-4-3, 1-5-3)
+                    # are -l20, -l51, -l42, l42 l20, -l34, -l35 and the three below, up to sign
+                    # (only their squares enter the trace)
+                    m40 = l42 * l20
+                    m32, m31, m30 = l32 - l34 * l42, l31 - l35 * l51, l34 * m40 - l32 * l20
+                    trace = (r0 + r1 + (1.0 + l51 * l51) * r5 + (1.0 + l20 * l20) * r2
+                             + (1.0 + l42 * l42 + m40 * m40) * r4
+                             + (1.0 + l34 * l34 + m32 * m32 + l35 * l35 + m31 * m31 + m30 * m30) * r3)
                     if trace * tol2 < 1.0:
-                        solved = []
-                        for rhs in (b,) if c is None else (b, c):  # one or two right-hand sides
-                            b0, b1, b2, b3, b4, b5 = rhs
-                            z5 = b5 - l51 * b1
-                            z2 = b2 - l20 * b0
-                            z4 = b4 - l42 * z2
-                            y3 = (b3 - l31 * b1 - l35 * z5 - l32 * z2 - l34 * z4) * r3
-                            y4 = z4 * r4 - l34 * y3
-                            y2 = z2 * r2 - l42 * y4 - l32 * y3
-                            y5 = z5 * r5 - l35 * y3
-                            solved.append([b0 * r0 - l20 * y2, b1 * r1 - l51 * y5 - l31 * y3, y2, y3, y4, y5])
-                        return solved[0] if c is None else (solved[0], solved[1])
+                        b0, b1, b2, b3, b4, b5 = b
+                        z5 = b5 - l51 * b1
+                        z2 = b2 - l20 * b0
+                        z4 = b4 - l42 * z2
+                        y3 = (b3 - l31 * b1 - l35 * z5 - l32 * z2 - l34 * z4) * r3
+                        y4 = z4 * r4 - l34 * y3
+                        y2 = z2 * r2 - l42 * y4 - l32 * y3
+                        y5 = z5 * r5 - l35 * y3
+                        return [b0 * r0 - l20 * y2, b1 * r1 - l51 * y5 - l31 * y3, y2, y3, y4, y5]
     G = np.zeros((6, 6))
     G[0, 0], G[1, 1], G[2, 2], G[3, 3], G[4, 4], G[5, 5] = g00, g11, g22, g33, g44, g55
     for i, j, v in ((0, 2, g02), (1, 3, g13), (1, 5, g15), (2, 3, g23), (2, 4, g24), (3, 4, g34), (3, 5, g35)):
         G[i, j] = G[j, i] = v
-    Gi = _truncated_gram_inverse(G, tol2)
-    if c is None:
-        return (Gi @ np.array(b)).tolist()
-    return (Gi @ np.array(b)).tolist(), (Gi @ np.array(c)).tolist()
+    return (_truncated_gram_inverse(G, tol2) @ np.array(b)).tolist()
 
 
 def speeds_floats(
@@ -521,10 +528,8 @@ def speeds_floats(
         )
         push = rate is not None and a3 > 0.0
         if push:  # also solve for z = e₃ - S (J S)⁺ J e₃, a unit θ3 push less what would move {e}
-            (y0, y1, y2, y3, y4, y5), (p0, p1, p2, p3, p4, p5) = _gram_solve_floats(
-                gram, rhs, c.tol2, [0.0, 1.0, 0.0, dz3, 0.0, -dr3])  # -J_A e₃
-        else:
-            y0, y1, y2, y3, y4, y5 = _gram_solve_floats(gram, rhs, c.tol2)
+            p0, p1, p2, p3, p4, p5 = _gram_solve_floats(gram, [0.0, 1.0, 0.0, dz3, 0.0, -dr3], c.tol2)  # -J_A e₃
+        y0, y1, y2, y3, y4, y5 = _gram_solve_floats(gram, rhs, c.tol2)
         # q̇ = S² J_Aᵀ y + n
         if base_still:
             u0 = u1 = u2 = u3 = 0.0

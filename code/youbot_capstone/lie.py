@@ -96,46 +96,6 @@ def so3_exp_many(omega_thetas: npt.ArrayLike) -> NDArray[np.float64]:
     return np.eye(3) + a[:, None, None] * W + b[:, None, None] * (W @ W)
 
 
-def _so3_log_floats(
-    r00: float, r01: float, r02: float,
-    r10: float, r11: float, r12: float,
-    r20: float, r21: float, r22: float,
-) -> tuple[float, float, float, float, float, float]:
-    """so3_log on the nine entries of R (row-major); scalar math, as the control loop calls it.
-
-    Returns ``(ωx, ωy, ωz, θ, s, c)``: the exponential coordinates, the angle, and the
-    ``s = sin θ``, ``c = cos θ`` it was read from (se3_log reuses them).
-    """
-    # skew part: R - Rᵀ = 2 sin θ [ω̂]
-    ax, ay, az = r21 - r12, r02 - r20, r10 - r01
-    s = 0.5 * sqrt(ax * ax + ay * ay + az * az)
-    c = 0.5 * (r00 + r11 + r22 - 1.0)
-    c = c if c < 1.0 else 1.0  # clamp to [-1, 1] (as max(-1, min(1, c)), NaN -> 1, without two calls)
-    c = c if c > -1.0 else -1.0
-    theta = atan2(s, c)
-    if c >= 0.0:
-        # θ ≤ 90°: the skew part is well conditioned; θ / (2 sin θ) -> 1/2 as θ -> 0.
-        f = 0.5 + theta * theta / 12.0 if theta < _SMALL_ANGLE else 0.5 * theta / s
-        return f * ax, f * ay, f * az, theta, s, c
-    # θ > 90°: (R + Rᵀ)/2 = cos θ I + (1 - cos θ) ω̂ω̂ᵀ, so ω̂ω̂ᵀ is known to full precision up to
-    # θ = π; take its best-conditioned row and fix the sign of ω̂ with the skew part.
-    k = 1.0 / (1.0 - c)
-    dxx, dyy, dzz = (r00 - c) * k, (r11 - c) * k, (r22 - c) * k
-    sxy, sxz, syz = 0.5 * (r01 + r10) * k, 0.5 * (r02 + r20) * k, 0.5 * (r12 + r21) * k
-    if dxx >= dyy and dxx >= dzz:
-        wx, wy, wz = dxx, sxy, sxz
-    elif dyy >= dzz:
-        wx, wy, wz = sxy, dyy, syz
-    else:
-        wx, wy, wz = sxz, syz, dzz
-    n = sqrt(wx * wx + wy * wy + wz * wz)
-    wx, wy, wz = wx / n, wy / n, wz / n
-    dot = wx * ax + wy * ay + wz * az
-    if dot < 0.0 or (dot == 0.0 and max((wx, wy, wz), key=abs) < 0.0):
-        wx, wy, wz = -wx, -wy, -wz
-    return theta * wx, theta * wy, theta * wz, theta, s, c
-
-
 def so3_log(R: npt.ArrayLike) -> NDArray[np.float64]:
     """Exponential coordinates ``ω̂θ`` (θ ∈ [0, π]) of a rotation matrix, exact near θ = π.
 
@@ -145,7 +105,8 @@ def so3_log(R: npt.ArrayLike) -> NDArray[np.float64]:
     Output: ``[1.20919958, 1.20919958, 1.20919958]``
     """
     (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = np.asarray(R, dtype=float)[:3, :3].tolist()
-    return np.array(_so3_log_floats(r00, r01, r02, r10, r11, r12, r20, r21, r22)[:3])
+    # the rotation part of se3_log's kernel (ω does not depend on the translation)
+    return np.array(_se3_log_floats(r00, r01, r02, 0.0, r10, r11, r12, 0.0, r20, r21, r22, 0.0)[:3])
 
 
 def rotation_angle(R: npt.ArrayLike) -> float:
@@ -162,8 +123,42 @@ def _se3_log_floats(
     r10: float, r11: float, r12: float, py: float,
     r20: float, r21: float, r22: float, pz: float,
 ) -> tuple[float, float, float, float, float, float]:
-    """se3_log on the twelve entries of T's top three rows, row-major (scalar math)."""
-    wx, wy, wz, theta, s, c = _so3_log_floats(r00, r01, r02, r10, r11, r12, r20, r21, r22)
+    """se3_log on the twelve entries of T's top three rows, row-major (scalar math, as the control loop
+    calls it; ``so3_log`` takes its rotation part).
+
+    The rotation's log is written out here rather than called: the v part reuses its angle and the
+    sine and cosine it was read from, and a call with nine floats out and six back costs a tenth of
+    the whole logarithm in the control loop.
+    """
+    # skew part: R - Rᵀ = 2 sin θ [ω̂]
+    ax, ay, az = r21 - r12, r02 - r20, r10 - r01
+    s = 0.5 * sqrt(ax * ax + ay * ay + az * az)
+    c = 0.5 * (r00 + r11 + r22 - 1.0)
+    c = c if c < 1.0 else 1.0  # clamp to [-1, 1] (as max(-1, min(1, c)), NaN -> 1, without two calls)
+    c = c if c > -1.0 else -1.0
+    theta = atan2(s, c)
+    if c >= 0.0:
+        # θ ≤ 90°: the skew part is well conditioned; θ / (2 sin θ) -> 1/2 as θ -> 0.
+        f = 0.5 + theta * theta / 12.0 if theta < _SMALL_ANGLE else 0.5 * theta / s
+        wx, wy, wz = f * ax, f * ay, f * az
+    else:
+        # θ > 90°: (R + Rᵀ)/2 = cos θ I + (1 - cos θ) ω̂ω̂ᵀ, so ω̂ω̂ᵀ is known to full precision up to
+        # θ = π; take its best-conditioned row and fix the sign of ω̂ with the skew part.
+        k = 1.0 / (1.0 - c)
+        dxx, dyy, dzz = (r00 - c) * k, (r11 - c) * k, (r22 - c) * k
+        sxy, sxz, syz = 0.5 * (r01 + r10) * k, 0.5 * (r02 + r20) * k, 0.5 * (r12 + r21) * k
+        if dxx >= dyy and dxx >= dzz:
+            wx, wy, wz = dxx, sxy, sxz
+        elif dyy >= dzz:
+            wx, wy, wz = sxy, dyy, syz
+        else:
+            wx, wy, wz = sxz, syz, dzz
+        n = sqrt(wx * wx + wy * wy + wz * wz)
+        wx, wy, wz = wx / n, wy / n, wz / n
+        dot = wx * ax + wy * ay + wz * az
+        if dot < 0.0 or (dot == 0.0 and max((wx, wy, wz), key=abs) < 0.0):
+            wx, wy, wz = -wx, -wy, -wz
+        wx, wy, wz = theta * wx, theta * wy, theta * wz
     # β(θ) = (1 - (θ/2) cot(θ/2)) / θ², the [Ω]² coefficient of G⁻¹ (-> 1/12 as θ -> 0), with
     # cot(θ/2) = (1 + cos θ)/sin θ = sin θ/(1 - cos θ) (the better-conditioned form on each side of 90°)
     if theta < _BETA_SERIES_ANGLE:

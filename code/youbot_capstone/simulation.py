@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from .feedback_control import ControlConstants, feedback_floats, null_motion_floats, speeds_floats
+from .feedback_control import NO_GAIN, ControlConstants, feedback_floats, null_motion_floats, speeds_floats
 from .lie import se3_inv, se3_log
 from .next_state import next_state_floats
 from .planning import Plan, plan_task
@@ -90,9 +90,9 @@ def control_constants(task: Task, plan: Plan) -> ControlConstants:
 def control_step_floats(
     c: ControlConstants,
     cfg: list[float],
-    Xd: list[list[float]],
+    Xd: list[float],
     Vd: list[float] | None,
-    integral: list[float],
+    integral: list[float] | None,
     target: list[float] | None = None,
     base_still: bool = False,
     rate: list[float] | None = None,
@@ -106,13 +106,14 @@ def control_step_floats(
         nominal posture and its gain, where J_e is evaluated, the step Δt), built once per run.
     cfg : 12 floats
         The configuration (φ, x, y, J1..J5, W1..W4) at the start of the step.
-    Xd : 3 rows of 4 floats
-        The reference pose X_d at the start of the step (its top three rows).
+    Xd : 12 floats
+        The reference pose X_d at the start of the step: the first 12 values of its reference row
+        (r11, r12, ..., r33, px, py, pz; Milestone 2's CSV layout).
     Vd : 6 floats or None
         The feedforward twist ``log(X_d⁻¹ X_d,next)/Δt`` (``lie.relative_twists``); ignored (no
         feedforward term) when ``c.feedforward`` is False.
-    integral : 6 floats
-        ∫X_err dt before this step.
+    integral : 6 floats or None
+        ∫X_err dt before this step; None when it is not kept (no integral gain: ``feedback_floats``).
     target : 8 (or 16) floats or None
         A planned configuration (φ, x, y, J1..J5) for this step (``Plan.configuration_targets``): the
         null-space motion pulls toward it instead of the nominal posture (16 floats: and its rates, a
@@ -166,16 +167,16 @@ def simulate(task: Task) -> Result:
     targets = plan.configuration_targets(k) or [None] * n_steps
 
     cfg = task.robot_initial[:12].astype(float).tolist()
-    integral = [0.0] * 6
+    integral = None if c.Ki is NO_GAIN else [0.0] * 6  # without an integral gain nothing reads ∫X_err
     limited_steps = scaled_steps = 0
     t0 = time.perf_counter()
     Tref_arr = rows_to_transforms(ref)
     Vd_all = plan.feedforward(Tref_arr, k, c.midpoint).tolist()  # feedforward of every step, in one pass
-    Tref = Tref_arr[:, :3].tolist()  # the kernel reads the top three rows
+    Xd_all = ref[:, :12].tolist()  # the kernel reads X_d as its reference row
     lines, errors, applied = [cfg], [], []
     step, qdot = control_step_floats, None
     for i in range(n_steps):
-        cfg, Xerr, integral, qdot, limited, scaled = step(c, cfg, Tref[i], Vd_all[i], integral, targets[i], still[i],
+        cfg, Xerr, integral, qdot, limited, scaled = step(c, cfg, Xd_all[i], Vd_all[i], integral, targets[i], still[i],
                                                           qdot)
         limited_steps += limited
         scaled_steps += scaled
