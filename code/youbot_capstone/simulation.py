@@ -184,18 +184,20 @@ def simulate(task: Task) -> Result:
     Tref_arr = rows_to_transforms(ref)
     Vd_all = plan.feedforward(Tref_arr, k, c.midpoint).tolist()  # feedforward of every step, in one pass
     Xd_all = ref[:, :12].tolist()  # the kernel reads X_d as its reference row
-    lines, errors, applied = [cfg], [], []
+    start, after, errors, applied = cfg, [], [], []
     step, qdot = control_step_floats, None
     for i in range(n_steps):
         cfg, Xerr, integral, qdot, limited, scaled = step(c, cfg, Xd_all[i], Vd_all[i], integral, targets[i], still[i],
                                                           qdot)
         limited_steps += limited
         scaled_steps += scaled
-        if i % k == 0:
-            errors.append(Xerr)
-        if (i + 1) % k == 0:
-            lines.append(cfg)
-            applied.append(qdot)
+        after.append(cfg)
+        errors.append(Xerr)
+        applied.append(qdot)
+    # every step is kept and every k-th taken afterwards (cheaper than two modulo tests a step): the
+    # CSV lines are the configurations after steps k-1, 2k-1, ..., with the X_err at their start
+    lines = [start, *after[k - 1 :: k]]
+    errors, applied = errors[::k], applied[k - 1 :: k]
     elapsed = time.perf_counter() - t0
     configs = np.empty((len(lines), 13))
     configs[:, :12] = _stack(lines, 12)

@@ -68,6 +68,7 @@ B_LIST = np.array(
 # The same arm as a chain, read off B_LIST and M_0e (v = -ω × q for each axis):
 ARM_BASE_X = float(T_b0[0, 3])  # [m] J1 axis ahead of {b} (a Python float: numpy scalars are slow)
 ARM_BASE_Z = float(T_b0[2, 3])  # [m] {0} above {b}
+_ARM_BASE_HEIGHT = CHASSIS_HEIGHT + ARM_BASE_Z  # [m] {0} above the floor (summed once, as T_se's z did)
 J2_OFFSET_X = 0.033  # [m] J2 axis ahead of the J1 axis
 J2_HEIGHT = 0.147  # [m] J2 axis above {0}   (0.6546 - 0.5076)
 L2 = 0.155  # [m] J2 -> J3                  (0.5076 - 0.3526)
@@ -134,7 +135,7 @@ def _pose_rows(x, y, cphi, sphi, cpsi, spsi, c4, s4, c5, s5, radius, height):
     return (
         (cpsi * m00 - spsi * s5, cpsi * m01 - spsi * c5, -cpsi * s4, x + ARM_BASE_X * cphi + radius * cpsi),
         (spsi * m00 + cpsi * s5, spsi * m01 + cpsi * c5, -spsi * s4, y + ARM_BASE_X * sphi + radius * spsi),
-        (s4 * c5, -s4 * s5, c4, CHASSIS_HEIGHT + ARM_BASE_Z + height),
+        (s4 * c5, -s4 * s5, c4, _ARM_BASE_HEIGHT + height),
     )
 
 
