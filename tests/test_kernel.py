@@ -202,3 +202,30 @@ def test_commanded_speeds_respect_limits_through_the_kernel():
     q = commanded_speeds(config, [0, 2.0, 0, 1.0, 0, -1.0], lim, dt=0.01)
     nxt = theta + q[4:] * 0.01
     assert np.all(nxt >= lim.lower - 1e-12) and np.all(nxt <= lim.upper + 1e-12)
+
+
+def test_feedback_kernel_skips_the_integral_only_when_asked():
+    """integral=None (the loop without an integral gain) gives the same V and X_err, bit for bit, as
+    keeping the integral, and comes back None; a nonzero K_i still reads it."""
+    X = end_effector_pose([0.1, 0.2, -0.1, 0.3, -0.4, -1.0, -1.2, 0.5]).tolist()[:3]
+    Xd = end_effector_pose([0.0, 0.25, -0.05, 0.2, -0.3, -1.1, -1.0, 0.4])
+    row = [*Xd[:3, :3].ravel().tolist(), *Xd[:3, 3].tolist()]
+    Vd = RNG.normal(size=6).tolist()
+    Kp = fc.gain_entries(1.5)
+    kept = fc.feedback_floats(X, row, Vd, Kp, fc.NO_GAIN, 0.01, [0.0] * 6)
+    skipped = fc.feedback_floats(X, row, Vd, Kp, fc.NO_GAIN, 0.01, None)
+    assert skipped[0] == kept[0] and skipped[1] == kept[1] and skipped[2] is None
+    np.testing.assert_array_equal(kept[2], np.array(kept[1]) * 0.01)
+    with_ki = fc.feedback_floats(X, row, Vd, Kp, fc.gain_entries(0.5), 0.01, [0.0] * 6)
+    np.testing.assert_allclose(np.array(with_ki[0]) - kept[0], 0.5 * np.array(kept[2]), rtol=0, atol=1e-15)
+
+
+def test_so3_log_is_the_rotation_part_of_se3_logs_kernel():
+    from youbot_capstone.lie import se3_log, so3_exp, so3_log
+
+    for angle in (1e-9, 0.3, 2.0, math.pi - 1e-9, math.pi):
+        axis = RNG.normal(size=3)
+        T = np.eye(4)
+        T[:3, :3] = so3_exp(angle * axis / np.linalg.norm(axis))
+        T[:3, 3] = RNG.normal(size=3)
+        np.testing.assert_array_equal(so3_log(T[:3, :3]), se3_log(T)[:3])
