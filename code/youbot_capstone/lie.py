@@ -127,8 +127,8 @@ def _se3_log_floats(
     calls it; ``so3_log`` takes its rotation part).
 
     The rotation's log is written out here rather than called: the v part reuses its angle and the
-    sine and cosine it was read from, and a call with nine floats out and six back costs a tenth of
-    the whole logarithm in the control loop.
+    sine and cosine it was read from, and a call with nine floats out and six back was a tenth of
+    the logarithm's bytecodes in the control loop (202 → 182 a step).
     """
     # skew part: R - Rᵀ = 2 sin θ [ω̂]
     ax, ay, az = r21 - r12, r02 - r20, r10 - r01

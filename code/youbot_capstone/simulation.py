@@ -157,8 +157,8 @@ def _stack(rows: list, width: int) -> NDArray[np.float64]:
     """The loop's rows (lists or tuples of ``width`` floats) as an (N, width) array.
 
     ``np.fromiter`` over the chained values: ``np.array(rows)`` inspects every row's type and length
-    first, which for the ~2,000 rows of a run costs a third more (0.4 ms of the run's 9 ms outside
-    the loop for the three arrays).
+    first, which for the ~2,100 rows of the default run costs 40 % more (3.1 ms against 2.2 ms for
+    the three arrays).
     """
     return np.fromiter(chain.from_iterable(rows), float, len(rows) * width).reshape(-1, width)
 
