@@ -226,7 +226,11 @@ def relative_twists(T: npt.ArrayLike, dt: float) -> NDArray[np.float64]:
     T = np.asarray(T, dtype=float)
     R0, R1 = T[:-1, :3, :3], T[1:, :3, :3]
     D = np.zeros((len(T) - 1, 4, 4))
-    D[:, :3, :3] = np.einsum("nji,njk->nik", R0, R1)
+    # R0ᵀ R1 of every step as three broadcast products summed in order (no fused multiply-add, as
+    # matmul's BLAS may use): bit for bit the einsum "nji,njk->nik" it replaced on every results
+    # task, in half its time (0.3 instead of 0.6 ms for a 2,100-step reference)
+    D[:, :3, :3] = (R0[:, 0, :, None] * R1[:, 0, None, :] + R0[:, 1, :, None] * R1[:, 1, None, :]
+                    + R0[:, 2, :, None] * R1[:, 2, None, :])
     D[:, :3, 3] = np.einsum("nji,nj->ni", R0, T[1:, :3, 3] - T[:-1, :3, 3])
     D[:, 3, 3] = 1.0
     return se3_log_many(D) / dt
