@@ -414,7 +414,7 @@ def _gram_solve_floats(g: tuple[float, ...], b: list[float], tol2: float) -> lis
 
     One right-hand side per call: a step that needs two (the singularity term's push, only with the
     elbow near straight) factors twice, so that the other steps do not pay for a loop over
-    right-hand sides (~0.3 µs a step; the push's steps pay ~1 µs more).
+    right-hand sides (~0.3 µs a step; a push step pays 1-2 µs for its second factorisation).
     """
     g00, g02, g11, g13, g15, g22, g23, g24, g33, g34, g35, g44, g55 = g
     d0, d1 = g00, g11
