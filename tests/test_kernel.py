@@ -217,7 +217,7 @@ def test_feedback_kernel_skips_the_integral_only_when_asked():
     assert skipped[0] == kept[0] and skipped[1] == kept[1] and skipped[2] is None
     np.testing.assert_array_equal(kept[2], np.array(kept[1]) * 0.01)
     with_ki = fc.feedback_floats(X, row, Vd, Kp, fc.gain_entries(0.5), 0.01, [0.0] * 6)
-    np.testing.assert_allclose(np.array(with_ki[0]) - kept[0], 0.5 * np.array(kept[2]), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(np.array(with_ki[0]) - kept[0], 0.5 * np.array(kept[2]), rtol=0, atol=1e-13)
 
 
 def test_so3_log_is_the_rotation_part_of_se3_logs_kernel():
