@@ -20,11 +20,12 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from itertools import chain
 
 import numpy as np
 from numpy.typing import NDArray
 
-from .feedback_control import ControlConstants, feedback_floats, null_motion_floats, speeds_floats
+from .feedback_control import NO_GAIN, ControlConstants, feedback_floats, null_motion_floats, speeds_floats
 from .lie import se3_inv, se3_log
 from .next_state import next_state_floats
 from .planning import Plan, plan_task
@@ -90,9 +91,9 @@ def control_constants(task: Task, plan: Plan) -> ControlConstants:
 def control_step_floats(
     c: ControlConstants,
     cfg: list[float],
-    Xd: list[list[float]],
+    Xd: list[float],
     Vd: list[float] | None,
-    integral: list[float],
+    integral: list[float] | None,
     target: list[float] | None = None,
     base_still: bool = False,
     rate: list[float] | None = None,
@@ -106,13 +107,14 @@ def control_step_floats(
         nominal posture and its gain, where J_e is evaluated, the step Δt), built once per run.
     cfg : 12 floats
         The configuration (φ, x, y, J1..J5, W1..W4) at the start of the step.
-    Xd : 3 rows of 4 floats
-        The reference pose X_d at the start of the step (its top three rows).
+    Xd : 12 floats
+        The reference pose X_d at the start of the step: the first 12 values of its reference row
+        (r11, r12, ..., r33, px, py, pz; Milestone 2's CSV layout).
     Vd : 6 floats or None
         The feedforward twist ``log(X_d⁻¹ X_d,next)/Δt`` (``lie.relative_twists``); ignored (no
         feedforward term) when ``c.feedforward`` is False.
-    integral : 6 floats
-        ∫X_err dt before this step.
+    integral : 6 floats or None
+        ∫X_err dt before this step; None when it is not kept (no integral gain: ``feedback_floats``).
     target : 8 (or 16) floats or None
         A planned configuration (φ, x, y, J1..J5) for this step (``Plan.configuration_targets``): the
         null-space motion pulls toward it instead of the nominal posture (16 floats: and its rates, a
@@ -151,6 +153,16 @@ def control_step_floats(
     return next_state_floats(cfg, qdot, c.dt, None), Xerr, integral, qdot, limited, scaled
 
 
+def _stack(rows: list, width: int) -> NDArray[np.float64]:
+    """The loop's rows (lists or tuples of ``width`` floats) as an (N, width) array.
+
+    ``np.fromiter`` over the chained values: ``np.array(rows)`` inspects every row's type and length
+    first, which for the ~2,100 rows of the default run costs 40 % more (3.1 ms against 2.2 ms for
+    the three arrays).
+    """
+    return np.fromiter(chain.from_iterable(rows), float, len(rows) * width).reshape(-1, width)
+
+
 def simulate(task: Task) -> Result:
     """Plan the reference for ``task`` and track it with the feedback controller.
 
@@ -166,33 +178,35 @@ def simulate(task: Task) -> Result:
     targets = plan.configuration_targets(k) or [None] * n_steps
 
     cfg = task.robot_initial[:12].astype(float).tolist()
-    integral = [0.0] * 6
+    integral = None if c.Ki is NO_GAIN else [0.0] * 6  # without an integral gain nothing reads ∫X_err
     limited_steps = scaled_steps = 0
     t0 = time.perf_counter()
     Tref_arr = rows_to_transforms(ref)
     Vd_all = plan.feedforward(Tref_arr, k, c.midpoint).tolist()  # feedforward of every step, in one pass
-    Tref = Tref_arr[:, :3].tolist()  # the kernel reads the top three rows
-    lines, errors, applied = [cfg], [], []
+    Xd_all = ref[:, :12].tolist()  # the kernel reads X_d as its reference row
+    start, after, errors, applied = cfg, [], [], []
     step, qdot = control_step_floats, None
     for i in range(n_steps):
-        cfg, Xerr, integral, qdot, limited, scaled = step(c, cfg, Tref[i], Vd_all[i], integral, targets[i], still[i],
+        cfg, Xerr, integral, qdot, limited, scaled = step(c, cfg, Xd_all[i], Vd_all[i], integral, targets[i], still[i],
                                                           qdot)
         limited_steps += limited
         scaled_steps += scaled
-        if i % k == 0:
-            errors.append(Xerr)
-        if (i + 1) % k == 0:
-            lines.append(cfg)
-            applied.append(qdot)
+        after.append(cfg)
+        errors.append(Xerr)
+        applied.append(qdot)
+    # every step is kept and every k-th taken afterwards (cheaper than two modulo tests a step): the
+    # CSV lines are the configurations after steps k-1, 2k-1, ..., with the X_err at their start
+    lines = [start, *after[k - 1 :: k]]
+    errors, applied = errors[::k], applied[k - 1 :: k]
     elapsed = time.perf_counter() - t0
     configs = np.empty((len(lines), 13))
-    configs[:, :12] = lines
+    configs[:, :12] = _stack(lines, 12)
     configs[:, 12] = ref[::k, 12]
     configs[0, 12] = task.robot_initial[12]
     xerr = np.empty((len(lines), 6))
-    xerr[:-1] = errors
+    xerr[:-1] = _stack(errors, 6)
     xerr[-1] = se3_log(se3_inv(end_effector_pose(cfg)) @ Tref_arr[-1])
-    speeds = np.array(applied).reshape(-1, 9)
+    speeds = _stack(applied, 9)
     return Result(
         task=task, plan=plan, reference=ref, configs=configs, xerr=xerr, speeds=speeds,
         limited_steps=limited_steps, scaled_steps=scaled_steps, elapsed=elapsed,
