@@ -1,16 +1,22 @@
-"""The X_err plot: Xerr.png holds the pixels matplotlib draws, and the grid is where the ticks are."""
+"""The X_err plot: Xerr.png holds the pixels matplotlib draws, the grid is where the ticks are, and
+the plot drawn by ``run``'s second process (plot_process) is the same file as drawn in one."""
 
 import io
+import os
+import shutil
+import signal
 
 import numpy as np
 from PIL import Image
 
-from youbot_capstone import outputs
+from conftest import RESULTS
+from youbot_capstone import outputs, plot
+from youbot_capstone.plot_process import PlotProcess
 
 
 def test_png_is_the_figure_matplotlib_draws_as_rgb(default_result):
-    fig = outputs.error_plot(default_result, "results/best: feedforward + PI")
-    png = Image.open(io.BytesIO(outputs._figure_bytes(fig, "png")))
+    fig = plot.error_plot(default_result, "results/best: feedforward + PI")
+    png = Image.open(io.BytesIO(plot.figure_bytes(fig, "png")))
     mpl = io.BytesIO()
     fig.savefig(mpl, format="png", dpi=outputs.PLOT_DPI)
     reference = Image.open(mpl)
@@ -22,7 +28,7 @@ def test_png_is_the_figure_matplotlib_draws_as_rgb(default_result):
 
 
 def test_grid_lines_are_at_the_ticks_drawn_and_only_inside_the_view(default_result):
-    fig = outputs.error_plot(default_result)
+    fig = plot.error_plot(default_result)
     fig.savefig(io.BytesIO(), format="png", dpi=20)
     for ax in fig.axes:
         grids = [c for c in ax.collections if c.get_zorder() == 1.5]
@@ -49,19 +55,156 @@ def test_a_y_label_that_would_be_cut_off_widens_the_left_margin(default_result):
 
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
-    fig = outputs.error_plot(default_result)
-    outputs._figure_bytes(fig, "png")
-    assert fig.subplotpars.left == outputs._MARGINS["left"]  # the committed plots keep their margins
+    fig = plot.error_plot(default_result)
+    plot.figure_bytes(fig, "png")
+    assert fig.subplotpars.left == plot._MARGINS["left"]  # the committed plots keep their margins
     xerr = default_result.xerr.copy()
     xerr[:, 3:] = xerr[:, 3:] * 0.03 - 0.0125
-    narrow = outputs.error_plot(dataclasses.replace(default_result, xerr=xerr))
+    narrow = plot.error_plot(dataclasses.replace(default_result, xerr=xerr))
     canvas = FigureCanvasAgg(narrow)
     canvas.draw()
     assert min(ax.yaxis.label.get_window_extent(canvas.get_renderer()).x0 for ax in narrow.axes) < 0  # cut off
-    outputs._figure_bytes(narrow, "png")
-    assert narrow.subplotpars.left > outputs._MARGINS["left"]
+    plot.figure_bytes(narrow, "png")
+    assert narrow.subplotpars.left > plot._MARGINS["left"]
     for dpi in (72, outputs.PLOT_DPI):  # the PDF's points and the PNG's pixels
         narrow.dpi = dpi
         canvas = FigureCanvasAgg(narrow)
         canvas.draw()
         assert min(ax.yaxis.label.get_window_extent(canvas.get_renderer()).x0 for ax in narrow.axes) > 0
+
+
+def test_outputs_still_gives_the_plot_functions(default_result):
+    assert outputs.error_plot is plot.error_plot and outputs.figure_bytes is plot.figure_bytes
+    data = outputs.plot_data(default_result, "t")
+    assert data.title == "t" and data.xerr is default_result.xerr and len(data.marks) == 3
+
+
+def _reaped(pid: int) -> bool:
+    try:
+        os.waitpid(pid, os.WNOHANG)
+    except ChildProcessError:
+        return True
+    return False
+
+
+def test_the_plot_process_draws_the_same_files_and_is_reaped(default_result):
+    assert PlotProcess.start() is None  # matplotlib is imported here: a second process would not pay
+    data = outputs.plot_data(default_result, "results/best: feedforward + P")
+    process = PlotProcess.start(force=True)
+    pid = process.pid
+    files = process.plot_files(data)
+    assert files == plot.plot_files(data) and set(files) == {"Xerr.pdf", "Xerr.png"}
+    assert process.pid is None and _reaped(pid)
+    assert process.plot_files(data) is None  # one plot a process
+
+
+def test_a_failed_or_unused_plot_process_gives_none_and_leaves_no_child(default_result):
+    with PlotProcess.start(force=True) as process:  # the child cannot draw this: it says nothing
+        pid = process.pid
+        assert process.plot_files("not plot data") is None
+    assert _reaped(pid)
+    process = PlotProcess.start(force=True)  # killed before it answers
+    pid = process.pid
+    os.kill(pid, signal.SIGKILL)
+    assert process.plot_files(outputs.plot_data(default_result)) is None and _reaped(pid)
+    with PlotProcess.start(force=True) as process:  # never asked (the run failed first)
+        pid = process.pid
+    assert _reaped(pid)
+
+
+def _run_files(tmp_path, monkeypatch, name, start):
+    from youbot_capstone.cli import main
+
+    folder = tmp_path / name / "results" / "best"
+    folder.mkdir(parents=True)
+    shutil.copyfile(RESULTS / "best" / "task.toml", folder / "task.toml")
+    monkeypatch.chdir(tmp_path / name)
+    monkeypatch.setattr(PlotProcess, "start", start)
+    assert main(["run", "results/best", "--quiet"]) == 0
+    return {f.name: f.read_bytes() for f in folder.iterdir()}
+
+
+def _started(pids: list[int], kill: bool = False):
+    """A ``PlotProcess.start`` that forks here too (matplotlib is imported in the test process),
+    records the child and, with ``kill``, kills it at once."""
+    original = PlotProcess.start
+
+    def start(force=False):
+        process = original(force=True)
+        pids.append(process.pid)
+        if kill:
+            os.kill(process.pid, signal.SIGKILL)
+        return process
+
+    return start
+
+
+def test_run_writes_the_same_files_with_and_without_the_plot_process(tmp_path, monkeypatch):
+    pids, answered = [], []
+    original_files = PlotProcess.plot_files
+
+    def spy(self, data):
+        files = original_files(self, data)
+        answered.append(files is not None)
+        return files
+
+    monkeypatch.setattr(PlotProcess, "plot_files", spy)
+    two = _run_files(tmp_path, monkeypatch, "two", _started(pids))
+    assert answered == [True] and _reaped(pids[0])  # the child drew the plot
+    one = _run_files(tmp_path, monkeypatch, "one", lambda force=False: None)
+    assert two == one and {"Xerr.pdf", "Xerr.png", "youbot.csv", "log.txt"} <= set(one)
+    for name in ("youbot.csv", "Xerr.csv", "README.txt"):
+        assert one[name] == (RESULTS / "best" / name).read_bytes(), name
+
+
+def test_a_run_whose_plot_process_dies_draws_the_plot_itself(tmp_path, monkeypatch):
+    pids = []
+    killed = _run_files(tmp_path, monkeypatch, "killed", _started(pids, kill=True))
+    one = _run_files(tmp_path, monkeypatch, "one", lambda force=False: None)
+    assert killed == one and _reaped(pids[0])
+
+
+def test_a_run_that_fails_stops_its_plot_process(tmp_path, monkeypatch, capsys):
+    from youbot_capstone import simulation
+    from youbot_capstone.cli import main
+    from youbot_capstone.errors import PlanningError
+
+    started = []
+
+    def refuse(task):
+        raise PlanningError("cube.goal", "out of the arm's reach (a test)")
+
+    folder = tmp_path / "results" / "best"
+    folder.mkdir(parents=True)
+    shutil.copyfile(RESULTS / "best" / "task.toml", folder / "task.toml")
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(PlotProcess, "start", _started(started))
+    monkeypatch.setattr(simulation, "simulate", refuse)
+    assert main(["run", "results/best"]) == PlanningError.exit_status
+    assert capsys.readouterr().err.strip().startswith("error: cube.goal:")
+    assert len(started) == 1 and _reaped(started[0])
+    assert sorted(f.name for f in folder.iterdir()) == ["task.toml"]  # nothing written
+
+
+def test_a_fresh_run_process_leaves_matplotlib_to_the_plot_process(tmp_path):
+    """As users run it (a new process): the process that simulates never imports matplotlib, and
+    the files are those of a run that draws the plot itself."""
+    import subprocess
+    import sys
+
+    from youbot_capstone.plot_process import ENV
+
+    probe = ("import sys; from youbot_capstone.cli import main; rc = main(['run', 'results/best', '--quiet']); "
+             "print(rc, 'matplotlib' in sys.modules)")
+    outputs_of = {}
+    for name, value in (("two", None), ("one", "0")):
+        folder = tmp_path / name / "results" / "best"
+        folder.mkdir(parents=True)
+        shutil.copyfile(RESULTS / "best" / "task.toml", folder / "task.toml")
+        env = {k: v for k, v in os.environ.items() if k != ENV} | ({ENV: value} if value else {})
+        done = subprocess.run([sys.executable, "-c", probe], cwd=tmp_path / name, env=env, capture_output=True,
+                              text=True, timeout=120)
+        assert done.returncode == 0, done.stderr
+        outputs_of[name] = (done.stdout.split(), {f.name: f.read_bytes() for f in folder.iterdir()})
+    assert outputs_of["two"][0] == ["0", "False"] and outputs_of["one"][0] == ["0", "True"]
+    assert outputs_of["two"][1] == outputs_of["one"][1]

@@ -8,6 +8,10 @@ each, and the best of each is reported, in CPU time (user + system of the child,
 a temporary copy of ``results/best/task.toml`` laid out as the runscripts lay it (working directory
 at the copy's root), so the committed folder is never touched.  Target: run ≤ 1.2 × the floor.
 
+``run`` draws its plot in a second process that imports matplotlib while the first simulates
+(``youbot_capstone.plot_process``; the CPU times include that process).  A third row gives the
+same run drawing the plot in its own process, as before, for the difference.
+
 Both run with a bytecode cache, as an installed package does (pip compiles every module when it
 installs; matplotlib's are compiled in the venv): the children get a fresh ``PYTHONPYCACHEPREFIX``
 and one untimed run each fills it.  Without it (``PYTHONDONTWRITEBYTECODE=1`` in the environment,
@@ -29,6 +33,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+from youbot_capstone.plot_process import ENV
 
 REPO = Path(__file__).resolve().parents[2]
 TARGET = 1.2  # run / floor
@@ -78,14 +84,17 @@ def main(argv: list[str] | None = None) -> None:
         if not args.no_bytecode_cache:  # fill the cache
             _timed(floor_cmd, tmp, env)
             _timed(run_cmd, tmp, env)
-        runs, floors = [], []
-        for _ in range(args.repeat):  # alternate, so that both see the same load
+        one_env = dict(env, **{ENV: "0"})  # the plot drawn by the run's own process
+        runs, floors, ones = [], [], []
+        for _ in range(args.repeat):  # alternate, so that all see the same load
             floors.append(_timed(floor_cmd, tmp, env))
             runs.append(_timed(run_cmd, tmp, env))
-    print(f"{'whole process':40s} {'CPU s':>7s} {'wall s':>7s}")
+            ones.append(_timed(run_cmd, tmp, one_env))
+    print(f"{'whole process':48s} {'CPU s':>7s} {'wall s':>7s}")
     for name, samples in (("floor: matplotlib, 3 panels, PDF + PNG", floors),
-                          ("youbot-capstone run results/best", runs)):
-        print(f"{name:40s} {min(s[0] for s in samples):7.3f} {min(s[1] for s in samples):7.3f}")
+                          ("youbot-capstone run results/best", runs),
+                          (f"  the same, one process ({ENV}=0)", ones)):
+        print(f"{name:48s} {min(s[0] for s in samples):7.3f} {min(s[1] for s in samples):7.3f}")
     cpu = min(s[0] for s in runs) / min(s[0] for s in floors)
     wall = min(s[1] for s in runs) / min(s[1] for s in floors)
     cache = "no bytecode cache" if args.no_bytecode_cache else "bytecode cached"

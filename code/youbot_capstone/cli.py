@@ -10,6 +10,7 @@ through ``errors.safe_text``, so user text (a path, a TOML key) can never break 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import shlex
@@ -125,6 +126,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from .check import check_csv
     from .csv_io import csv_text
     from .outputs import render_outputs, write_files
+    from .plot_process import PlotProcess
     from .simulation import simulate
     from .task import TaskError, load_task
 
@@ -140,19 +142,22 @@ def cmd_run(args: argparse.Namespace) -> int:
     say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
     command = "youbot-capstone run " + " ".join(shlex.quote(a) for a in args.argv)
     say("Generating animation csv file.")
-    t0 = time.perf_counter()
-    try:
-        result = simulate(task)  # planning can still refuse the task (e.g. an unreachable pitch)
-    except UserError as exc:  # TaskError, PlanningError (which carries its own exit status)
-        return _fail(str(exc), exc.exit_status)
-    t_sim = time.perf_counter() - t0
-    # Check the CSV as it is written (8 decimals), not the unrounded simulation.
-    csv = csv_text(result.configs)
-    written = np.array([*map(float, csv.replace("\n", ",").split(",")[:-1])]).reshape(-1, 13)
-    verdict = check_csv(task, written)
-    physics = _throw_replay(task, written)
-    say("Writing error plot data.")
-    files = render_outputs(result, verdict, command=command, folder=_display(out), physics=physics, csv=csv)
+    # the plot's process imports matplotlib meanwhile (plot_process: None where that does not pay)
+    with PlotProcess.start() or contextlib.nullcontext() as plotter:
+        t0 = time.perf_counter()
+        try:
+            result = simulate(task)  # planning can still refuse the task (e.g. an unreachable pitch)
+        except UserError as exc:  # TaskError, PlanningError (which carries its own exit status)
+            return _fail(str(exc), exc.exit_status)
+        t_sim = time.perf_counter() - t0
+        # Check the CSV as it is written (8 decimals), not the unrounded simulation.
+        csv = csv_text(result.configs)
+        written = np.array([*map(float, csv.replace("\n", ",").split(",")[:-1])]).reshape(-1, 13)
+        verdict = check_csv(task, written)
+        physics = _throw_replay(task, written)
+        say("Writing error plot data.")
+        files = render_outputs(result, verdict, command=command, folder=_display(out), physics=physics, csv=csv,
+                               plotter=plotter)
     try:
         _prepare_dir(out)
         paths = write_files(out, files)

@@ -9,7 +9,6 @@ The text outputs contain no timestamps or timings, so a fresh run reproduces the
 from __future__ import annotations
 
 import contextlib
-import io
 import math
 import os
 import tempfile
@@ -18,12 +17,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import matplotlib
 import numpy as np
 import numpy.typing as npt
-from matplotlib.collections import LineCollection
-from matplotlib.figure import Figure
-from matplotlib.ticker import FixedLocator, FuncFormatter, NullFormatter
 
 from . import __version__
 from .check import Verdict
@@ -39,7 +34,8 @@ from .youbot import DT, end_effector_pose
 __all__ = [
     "csv_text",
     "xerr_text",
-    "error_plot",
+    "plot_data",
+    "PlotData",
     "error_stats",
     "ErrorStats",
     "log_text",
@@ -114,143 +110,33 @@ def error_stats(result: Result) -> ErrorStats:
     )
 
 
-def error_plot(result: Result, title: str = "") -> Figure:
-    """X_err against time: angular and linear components, segment 1's end and the gripper events."""
-    t = result.times
-    e = result.xerr
-    fig = Figure(figsize=(9.0, 8.0))
-    axes = fig.subplots(3, 1, sharex=True, gridspec_kw={"height_ratios": [3, 3, 2]})
-    for ax, sl, unit in ((axes[0], slice(0, 3), "rad"), (axes[1], slice(3, 6), "m")):
-        for i in range(sl.start, sl.stop):
-            ax.plot(t, e[:, i], label=COMPONENTS[i], linewidth=1.4)
-        ax.axhline(0.0, color="0.5", linewidth=0.6)
-        ax.set_ylabel(f"{'angular' if unit == 'rad' else 'linear'} error [{unit}]")
-        ax.legend(loc="lower right", ncol=3, fontsize=9)
-    norm = np.linalg.norm(e, axis=1)
-    axes[2].semilogy(t, np.maximum(norm, 1e-12), color="k", linewidth=1.2, label="|X_err|")
-    # decade labels as plain text (10⁻³): matplotlib's default writes them in mathtext, whose parser
-    # costs more than the rest of the plot
-    axes[2].yaxis.set_major_formatter(FuncFormatter(_decade_label))
-    axes[2].yaxis.set_minor_formatter(NullFormatter())
-    axes[2].axhline(CONVERGED, color="0.4", linestyle="-.", linewidth=0.9, label=f"{CONVERGED:g}")
-    axes[2].set_ylim(max(1e-9, norm.min() / 3), norm.max() * 3)
-    axes[2].set_ylabel("|X_err|")
-    axes[2].legend(loc="upper right", fontsize=9)
+@dataclass(frozen=True)
+class PlotData:
+    """What the error plot shows, as plain values: ``plot.error_plot`` draws it.  Picklable, so that
+    ``run`` can hand it to the process that draws the plot (``plot_process``)."""
+
+    times: np.ndarray  #: [s], one per CSV line
+    xerr: np.ndarray  #: (N, 6) X_err
+    marks: tuple[tuple[float, str, str, str], ...]  #: vertical marks: (time [s], label, colour, line style)
+    title: str = ""
+
+
+def plot_data(result: Result, title: str = "") -> PlotData:
+    """The ``PlotData`` of a run: X_err against time, the end of segment 1 and the gripper events."""
     plan = result.plan
     marks = [(plan.line_ranges()[0][1] * DT, "end of segment 1", "0.35", ":")]
     marks += [(line * DT, "gripper closes", "tab:green", "--") for line in plan.event_lines("close")]
     marks += [(line * DT, "gripper opens", "tab:red", "--") for line in plan.event_lines("open")]
-    for ax in axes:  # within the data's time range: no limits to update, one artist for the three
-        ax.add_collection(LineCollection([[(x, 0.0), (x, 1.0)] for x, *_ in marks], colors=[m[2] for m in marks],
-                                         linestyles=[m[3] for m in marks], linewidths=1.0, zorder=2,
-                                         transform=ax.get_xaxis_transform()), autolim=False)
-    for x, label, color, _ in marks:
-        axes[0].annotate(label, (x, 0.98), xycoords=("data", "axes fraction"), rotation=90, va="top",
-                         ha="left", fontsize=8, color=color,
-                         bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.8})
-    axes[2].set_xlabel("time [s]")
-    fig.suptitle(safe_text(title, plot=True) if title else "End-effector error X_err")
-    # the margins tight_layout finds for this figure, fixed (it would measure every label twice)
-    fig.subplots_adjust(**_MARGINS)
-    for ax, alpha, minor in ((axes[0], 0.3, False), (axes[1], 0.3, False), (axes[2], 0.25, True)):
-        _grid(ax, alpha, minor)
-    return fig
+    return PlotData(times=result.times, xerr=result.xerr, marks=tuple(marks), title=title)
 
 
-def _in_view(axis, locs) -> list[float]:
-    """The ticks of ``locs`` that ``axis`` draws: inside its view, compared where it compares them (on
-    its scale, within 1e-10 of the view's length)."""
-    to_scale = axis.get_transform().transform
-    lo, hi = sorted(to_scale(np.asarray(axis.get_view_interval(), dtype=float)))
-    tol = 1e-10 * (hi - lo)
-    return [float(t) for t, u in zip(locs, to_scale(np.asarray(locs, dtype=float))) if lo - tol <= u <= hi + tol]
+def __getattr__(name: str) -> Any:
+    """``outputs.error_plot`` and ``outputs.figure_bytes`` still work, importing matplotlib only then."""
+    if name in ("error_plot", "figure_bytes", "plot_files"):
+        from . import plot
 
-
-def _grid(ax, alpha: float, minor: bool) -> None:
-    """``ax.grid(True, which="both" if minor else "major", alpha=alpha)`` drawn as one artist.
-
-    The major ticks are fixed to those the locator gives inside the view (the same ticks, but no
-    tick objects, 3 lines and 2 texts each, made for the ones outside); the grid lines are one
-    ``LineCollection`` in the grid's style below the lines, where matplotlib draws each as a line
-    of its own tick.  The same plot with fewer artists to draw twice (PDF and PNG): in the PNG only
-    a few pixels where grid lines meet the top spine differ, by 1/255.
-    """
-    rc = matplotlib.rcParams
-    segments = []
-    for axis, line in ((ax.xaxis, lambda v: [(v, 0.0), (v, 1.0)]), (ax.yaxis, lambda v: [(0.0, v), (1.0, v)])):
-        major = _in_view(axis, axis.get_major_locator()())
-        axis.set_major_locator(FixedLocator(major))
-        transform = ax.get_xaxis_transform() if axis is ax.xaxis else ax.get_yaxis_transform()
-        at = major + (_in_view(axis, axis.get_minorticklocs()) if minor else [])
-        segments.append((transform, [line(v) for v in at]))
-    for transform, lines in segments:
-        ax.add_collection(LineCollection(lines, colors=rc["grid.color"], linestyles=rc["grid.linestyle"],
-                                         linewidths=rc["grid.linewidth"], alpha=alpha, zorder=1.5,
-                                         transform=transform), autolim=False)
-
-
-#: ``subplots_adjust`` of ``error_plot``: the figure's tight layout (9 × 8 in, 3 panels, title)
-_MARGINS = {"left": 0.087, "right": 0.983, "bottom": 0.073, "top": 0.941, "hspace": 0.1}
-_SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
-
-
-def _decade_label(value: float, _pos: object = None) -> str:
-    """``10ⁿ`` for a power of ten (Unicode superscripts, no mathtext), "" for any other tick."""
-    if not value > 0.0:
-        return ""
-    exponent = math.log10(value)
-    n = round(exponent)
-    return "10" + str(n).translate(_SUPERSCRIPT) if abs(exponent - n) < 1e-9 else ""
-
-
-def _figure_bytes(fig: Figure, fmt: str) -> bytes:
-    """The figure as a PDF or PNG file (80 dpi), with no date in it: the same run gives the same file."""
-    creator = f"youbot-capstone {__version__}"
-    buf = io.BytesIO()
-    if fmt == "pdf":
-        fig.savefig(buf, format="pdf", dpi=PLOT_DPI, metadata={"CreationDate": None, "Creator": creator})
-        return buf.getvalue()
-    # The PNG through Agg and Pillow directly: matplotlib would save the RGBA buffer at zlib level 6
-    # (~40 ms for this plot).  The figure is opaque, so RGB holds the same pixels; at level 3 the
-    # file is smaller than matplotlib's and takes a third of the time.
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from PIL import Image, PngImagePlugin
-
-    canvas = FigureCanvasAgg(fig)
-    with _dpi(fig, PLOT_DPI):
-        canvas.draw()
-        if _widen_left_margin(fig, canvas.get_renderer()):
-            canvas.draw()
-        rgba = Image.frombuffer("RGBA", canvas.get_width_height(), canvas.buffer_rgba(), "raw", "RGBA", 0, 1)
-    info = PngImagePlugin.PngInfo()
-    for key, value in (("Software", f"Matplotlib version{matplotlib.__version__}, https://matplotlib.org/"),
-                       ("Creator", creator)):
-        info.add_text(key, value)
-    rgba.convert("RGB").save(buf, format="png", compress_level=3, pnginfo=info, dpi=(PLOT_DPI, PLOT_DPI))
-    return buf.getvalue()
-
-
-def _widen_left_margin(fig: Figure, renderer: object, pad: float = 3.0) -> bool:
-    """Whether a y-axis label of the last draw stuck out of the figure's left edge (the fixed
-    ``_MARGINS`` fit tick labels of up to two decimals; e.g. ``-0.015`` needs more); if so, the left
-    margin is widened to keep ``pad`` pixels free, for the next draw.  Measured on the draw that was
-    made anyway, so a plot that fits costs nothing more."""
-    x0 = min(ax.yaxis.label.get_window_extent(renderer).x0 for ax in fig.axes)
-    if x0 >= 0.0:
-        return False
-    fig.subplots_adjust(left=fig.subplotpars.left + (pad - x0) / fig.bbox.width)
-    return True
-
-
-@contextlib.contextmanager
-def _dpi(fig: Figure, dpi: float):
-    """``fig`` drawn at ``dpi`` inside the block (as ``savefig(dpi=...)`` does), its own dpi after."""
-    before = fig.dpi
-    fig.dpi = dpi
-    try:
-        yield
-    finally:
-        fig.dpi = before
+        return getattr(plot, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def _fmt_vec(v: npt.ArrayLike, digits: int = 4) -> str:
@@ -445,25 +331,34 @@ def readme_text(result: Result, verdict: Verdict, folder: str, physics: tuple[An
 
 
 def render_outputs(result: Result, verdict: Verdict, *, command: str, folder: str,
-                   physics: tuple[Any, str | None] = (None, None), csv: str | None = None) -> dict[str, bytes]:
+                   physics: tuple[Any, str | None] = (None, None), csv: str | None = None,
+                   plotter: Any = None) -> dict[str, bytes]:
     """All output files of a run, by name, as bytes (nothing is written yet).
 
     ``command`` and ``folder`` are user text: made safe (one line, no undecodable bytes) here.
     ``physics`` is a throw task's replay (``ReplayResult`` or None, and why not), for README.txt and log.txt.
     ``csv`` is ``csv_text(result.configs)`` when the caller has it already (``run`` checks it).
+    ``plotter`` is a started ``plot_process.PlotProcess`` to draw the plot (None: drawn here); if it
+    fails the plot is drawn here after all, so the files are the same either way.
     """
     command, folder = safe_text(command), safe_text(folder)
     title = f"{folder}: {controller_name(result)}, Kp = {_gain_text(result.task.Kp)}, Ki = {_gain_text(result.task.Ki)}"
-    fig = error_plot(result, title)
-    png = _figure_bytes(fig, "png")  # first: its draw also widens the left margin if a label needs it
-    return {
+    data = plot_data(result, title)
+    files = {
         CSV_NAME: (csv_text(result.configs) if csv is None else csv).encode(),
         XERR_NAME: xerr_text(result.xerr).encode(),
-        PLOT_NAME: _figure_bytes(fig, "pdf"),
-        PNG_NAME: png,
+        PLOT_NAME: b"",
+        PNG_NAME: b"",
         LOG_NAME: log_text(result, verdict, command, physics).encode(),
         README_NAME: readme_text(result, verdict, folder, physics).encode(),
     }
+    plots = plotter.plot_files(data) if plotter is not None else None
+    if plots is None:
+        from .plot import plot_files
+
+        plots = plot_files(data)
+    files.update(plots)
+    return files
 
 
 def _stage(folder: Path, name: str, data: bytes) -> str:
