@@ -24,6 +24,7 @@ import select
 import signal
 import sys
 import time
+import warnings
 from typing import Any
 
 ENV = "YOUBOT_CAPSTONE_PLOT_PROCESS"
@@ -55,7 +56,11 @@ class PlotProcess:
         request_r, request_w = os.pipe()
         reply_r, reply_w = os.pipe()
         try:
-            pid = os.fork()
+            with warnings.catch_warnings():
+                # Python 3.12+ warns about forking a process with threads: numpy's OpenBLAS has a pool
+                # it re-creates in the child (its own fork handlers), and the child starts no thread
+                warnings.filterwarnings("ignore", message=".*fork.*", category=DeprecationWarning)
+                pid = os.fork()
         except OSError:
             for fd in (request_r, request_w, reply_r, reply_w):
                 os.close(fd)
