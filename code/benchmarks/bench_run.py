@@ -90,11 +90,11 @@ def main(argv: list[str] | None = None) -> None:
             floors.append(_timed(floor_cmd, tmp, env))
             runs.append(_timed(run_cmd, tmp, env))
             ones.append(_timed(run_cmd, tmp, one_env))
-    print(f"{'whole process':48s} {'CPU s':>7s} {'wall s':>7s}")
+    print(f"{'whole process':58s} {'CPU s':>7s} {'wall s':>7s}")
     for name, samples in (("floor: matplotlib, 3 panels, PDF + PNG", floors),
                           ("youbot-capstone run results/best", runs),
                           (f"  the same, one process ({ENV}=0)", ones)):
-        print(f"{name:48s} {min(s[0] for s in samples):7.3f} {min(s[1] for s in samples):7.3f}")
+        print(f"{name:58s} {min(s[0] for s in samples):7.3f} {min(s[1] for s in samples):7.3f}")
     cpu = min(s[0] for s in runs) / min(s[0] for s in floors)
     wall = min(s[1] for s in runs) / min(s[1] for s in floors)
     cache = "no bytecode cache" if args.no_bytecode_cache else "bytecode cached"
