@@ -79,7 +79,9 @@ control, and write into DIR (default: the task's folder):
 
 Every file is written to a temporary name and renamed into place, so a crash or Ctrl-C never leaves
 a half-written file and earlier outputs survive until the new ones are complete.  The run ends with
-the kinematic check of its own CSV (see `youbot-capstone check --help`).
+the kinematic check of its own CSV (see `youbot-capstone check --help`).  On Linux the plot is drawn
+by a second process that imports matplotlib while this one simulates (the same files, sooner);
+YOUBOT_CAPSTONE_PLOT_PROCESS=0 in the environment draws it in this process.
 
 exit status: 0 the CSV is right, 1 the program's own CSV failed the check, 2 bad input
 """
