@@ -96,12 +96,13 @@ class PlotProcess:
         """Everything the child writes until it closes the pipe; None at the deadline."""
         chunks = []
         fd = self._reply
+        poller = select.poll()  # (not select.select: it refuses descriptors above 1023)
+        poller.register(fd, select.POLLIN)
         while True:
             left = deadline - time.monotonic()
             if left <= 0.0:
                 return None
-            ready, _, _ = select.select([fd], [], [], left)
-            if not ready:
+            if not poller.poll(left * 1000.0):
                 continue
             chunk = os.read(fd, 1 << 20)
             if not chunk:
