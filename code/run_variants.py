@@ -21,7 +21,6 @@ control": feedforward only with {e} starting exactly on the reference (robot.ini
 from __future__ import annotations
 
 import argparse
-import io
 import os
 import sys
 from pathlib import Path
@@ -139,15 +138,6 @@ def variants_figure(results: list, names: list[str]):
     return fig
 
 
-def _figure_bytes(fig, fmt: str) -> bytes:
-    from youbot_capstone import __version__
-
-    buf = io.BytesIO()
-    meta = {"CreationDate": None} if fmt == "pdf" else {}  # no date: the same run gives the same file
-    fig.savefig(buf, format=fmt, dpi=80, metadata={**meta, "Creator": f"youbot-capstone {__version__}"})
-    return buf.getvalue()
-
-
 def readme_text(rows: list[dict], shown: str) -> str:
     """results/variants/README.txt: the table and what each variant shows."""
     head = ["variant", "gains", "|X_err| < 1e-3 from", "largest overshoot", "max |X_err|, segments 2-8",
@@ -193,6 +183,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", metavar="DIR", help="output folder (default: results/variants)")
     args = parser.parse_args(argv)
     from youbot_capstone.outputs import write_files
+    from youbot_capstone.plot import figure_bytes
     from youbot_capstone.task import load_task
 
     out = Path(args.out) if args.out else FOLDER
@@ -211,8 +202,8 @@ def main(argv: list[str] | None = None) -> int:
               f"check {row['check']}; {row['physics']}", flush=True)
     fig = variants_figure(results, [r["name"] for r in rows])
     write_files(out, {
-        "Xerr_variants.png": _figure_bytes(fig, "png"),
-        "Xerr_variants.pdf": _figure_bytes(fig, "pdf"),
+        "Xerr_variants.png": figure_bytes(fig, "png"),  # the run's own writer: no date, RGB PNG
+        "Xerr_variants.pdf": figure_bytes(fig, "pdf"),
         "README.txt": readme_text(rows, shown).encode(),
     })
     print(f"wrote Xerr_variants.png, Xerr_variants.pdf, README.txt and {len(VARIANTS)} task files to {shown}")
