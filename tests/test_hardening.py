@@ -434,3 +434,14 @@ def test_user_errors_survive_pickling_to_and_from_sweep_workers():
         back = pickle.loads(pickle.dumps(exc))
         assert type(back) is type(exc) and str(back) == str(exc) and back.exit_status == exc.exit_status
     assert pickle.loads(pickle.dumps(PlanningError("a", "b", kind="no path", exit_status=1))).kind == "no path"
+
+
+def test_the_stand_alone_replay_entry_point_is_the_replay_command(tmp_path, capsys):
+    """``python -m youbot_capstone.physics.cli`` gives ``youbot-capstone replay``'s one-line errors
+    (it had argparse's usage block before), and the same exit statuses."""
+    from youbot_capstone.physics import cli as physics_cli
+
+    assert physics_cli.main([]) == 2
+    one_line_error(capsys, "replay: the following arguments are required: TASK")
+    assert physics_cli.main([str(tmp_path / "missing"), "--timestep", "0"]) == 2
+    one_line_error(capsys)

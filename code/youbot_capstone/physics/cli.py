@@ -193,13 +193,11 @@ def run_replay(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """A stand-alone entry point (``python -m youbot_capstone.physics.cli TASK ...``)."""
-    parser = add_replay_arguments(
-        argparse.ArgumentParser(
-            prog="youbot-capstone replay", description="Replay a Scene-6 CSV in MuJoCo or Bullet."
-        )
-    )
-    return run_replay(parser.parse_args(argv))
+    """A stand-alone entry point (``python -m youbot_capstone.physics.cli TASK ...``): exactly
+    ``youbot-capstone replay TASK ...``, one-line usage errors included."""
+    from ..cli import main as cli_main
+
+    return cli_main(["replay", *(sys.argv[1:] if argv is None else argv)])
 
 
 if __name__ == "__main__":
