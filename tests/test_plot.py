@@ -3,6 +3,7 @@ the plot drawn by ``run``'s second process (plot_process) is the same file as dr
 
 import io
 import os
+import pickle
 import shutil
 import signal
 
@@ -110,6 +111,20 @@ def test_a_failed_or_unused_plot_process_gives_none_and_leaves_no_child(default_
     with PlotProcess.start(force=True) as process:  # never asked (the run failed first)
         pid = process.pid
     assert _reaped(pid)
+
+
+def test_a_plot_process_that_hangs_is_given_up_at_the_deadline(default_result, monkeypatch):
+    """A child that never reads (stopped here, as a deadlock would leave it): the parent's write of
+    the request, larger than a pipe holds, gives up at the deadline instead of blocking forever."""
+    from youbot_capstone import plot_process
+
+    monkeypatch.setattr(plot_process, "TIMEOUT", 1.0)
+    process = PlotProcess.start(force=True)
+    pid = process.pid
+    os.kill(pid, signal.SIGSTOP)
+    data = outputs.plot_data(default_result)
+    assert len(pickle.dumps(data)) > 1 << 16  # more than a pipe buffer
+    assert process.plot_files(data) is None and _reaped(pid)
 
 
 def _run_files(tmp_path, monkeypatch, name, start):

@@ -79,10 +79,9 @@ class PlotProcess:
         try:
             if self._request is None or self._reply is None:
                 return None
-            request, self._request = self._request, None
-            with os.fdopen(request, "wb") as f:  # closing it tells the child the request is complete
-                f.write(pickle.dumps(data, protocol=pickle.HIGHEST_PROTOCOL))
-            reply = self._read_reply(time.monotonic() + TIMEOUT)
+            deadline = time.monotonic() + TIMEOUT
+            sent = self._send(pickle.dumps(data, protocol=pickle.HIGHEST_PROTOCOL), deadline)
+            reply = self._read_reply(deadline) if sent else None
             files = pickle.loads(reply) if reply else None
         except (OSError, EOFError, pickle.PickleError, ValueError, TypeError, AttributeError):
             files = None
@@ -92,12 +91,34 @@ class PlotProcess:
             return None
         return files
 
+    def _send(self, request: bytes, deadline: float) -> bool:
+        """Write the request (larger than a pipe holds: the child reads it once its import is done)
+        and close the pipe, which tells the child it is complete; False at the deadline."""
+        fd, self._request = self._request, None
+        try:
+            os.set_blocking(fd, False)
+            poller = select.poll()
+            poller.register(fd, select.POLLOUT)
+            view = memoryview(request)
+            while view:
+                left = deadline - time.monotonic()
+                if left <= 0.0:
+                    return False
+                if poller.poll(left * 1000.0):
+                    try:
+                        view = view[os.write(fd, view):]
+                    except BlockingIOError:
+                        pass
+            return True
+        finally:
+            os.close(fd)
+
     def _read_reply(self, deadline: float) -> bytes | None:
         """Everything the child writes until it closes the pipe; None at the deadline."""
         chunks = []
         fd = self._reply
         poller = select.poll()  # (not select.select: it refuses descriptors above 1023)
-        poller.register(fd, select.POLLIN)
+        poller.register(fd, select.POLLIN)  # (POLLHUP at the end too: then read gives b"")
         while True:
             left = deadline - time.monotonic()
             if left <= 0.0:
