@@ -8,6 +8,7 @@ import shutil
 import signal
 
 import numpy as np
+import pytest
 from PIL import Image
 
 from conftest import RESULTS
@@ -223,3 +224,15 @@ def test_a_fresh_run_process_leaves_matplotlib_to_the_plot_process(tmp_path):
         outputs_of[name] = (done.stdout.split(), {f.name: f.read_bytes() for f in folder.iterdir()})
     assert outputs_of["two"][0] == ["0", "False"] and outputs_of["one"][0] == ["0", "True"]
     assert outputs_of["two"][1] == outputs_of["one"][1]
+
+
+@pytest.mark.parametrize("value", ["0", "false", "No", " off "])
+def test_the_environment_turns_the_plot_process_off(monkeypatch, value):
+    import sys
+
+    from youbot_capstone.plot_process import ENV
+
+    monkeypatch.setattr(sys, "modules", {k: v for k, v in sys.modules.items() if not k.startswith("matplotlib")})
+    monkeypatch.setattr(sys, "platform", "linux")
+    monkeypatch.setenv(ENV, value)
+    assert PlotProcess.start() is None

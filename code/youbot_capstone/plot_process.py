@@ -4,16 +4,18 @@ Importing matplotlib costs ~0.65 s of CPU, about half of a ``run``; planning, si
 checking cost ~0.35 s and need no matplotlib.  So ``run`` forks once its inputs are valid: the child
 imports ``plot`` (and with it matplotlib) while the parent works, then draws the plot from the
 ``PlotData`` the parent sends and sends the two files back.  On two cores a run then takes about
-as long as the import and the plot alone; the CPU time is the same as drawing it in one process.
+as long as the import and the plot alone, and no more CPU than in one process (a little less: the
+child, which holds matplotlib, skips Python's teardown).
 
 Only where it pays and is safe: on Linux (``os.fork``; macOS discourages a fork without exec), and
 only if this process has not imported matplotlib already (a notebook, the test suite: nothing to
-gain).  ``YOUBOT_CAPSTONE_PLOT_PROCESS=0`` in the environment turns it off.  If the child fails in
-any way (it raised, died or was killed, or has not answered after ``TIMEOUT``), ``plot_files``
-returns None and the caller draws the plot itself, so the files, and any error with its
-traceback, are those of a run without it.  The child writes no file and prints nothing of its own;
-it leaves through ``os._exit``, so none of the parent's buffers or exit handlers run twice.  Ctrl-C
-is the parent's to handle (the child ignores SIGINT): the parent's ``close`` stops the child.
+gain).  ``YOUBOT_CAPSTONE_PLOT_PROCESS=0`` (or ``false``, ``no``, ``off``) in the environment turns
+it off.  If the child fails in any way (it raised, died or was killed, or has not answered after
+``TIMEOUT``), ``plot_files`` returns None and the caller draws the plot itself, so the files, and
+any error with its traceback, are those of a run without it.  The child writes no file and prints
+nothing of its own; it leaves through ``os._exit``, so none of the parent's buffers or exit
+handlers run twice.  Ctrl-C is the parent's to handle (the child ignores SIGINT): the parent's
+``close`` stops the child.
 """
 
 from __future__ import annotations
@@ -46,7 +48,8 @@ class PlotProcess:
         ``force`` skips those conditions (tests), but not the need for ``os.fork``."""
         if not hasattr(os, "fork"):
             return None
-        if not force and (sys.platform != "linux" or "matplotlib" in sys.modules or os.environ.get(ENV) == "0"):
+        off = os.environ.get(ENV, "").strip().lower() in ("0", "false", "no", "off")
+        if not force and (sys.platform != "linux" or "matplotlib" in sys.modules or off):
             return None
         for stream in (sys.stdout, sys.stderr):  # nothing buffered may be written by both processes
             try:
