@@ -344,21 +344,21 @@ def render_outputs(result: Result, verdict: Verdict, *, command: str, folder: st
     command, folder = safe_text(command), safe_text(folder)
     title = f"{folder}: {controller_name(result)}, Kp = {_gain_text(result.task.Kp)}, Ki = {_gain_text(result.task.Ki)}"
     data = plot_data(result, title)
-    files = {
-        CSV_NAME: (csv_text(result.configs) if csv is None else csv).encode(),
-        XERR_NAME: xerr_text(result.xerr).encode(),
-        PLOT_NAME: b"",
-        PNG_NAME: b"",
-        LOG_NAME: log_text(result, verdict, command, physics).encode(),
-        README_NAME: readme_text(result, verdict, folder, physics).encode(),
-    }
+    # the texts first: a plot process draws meanwhile
+    texts = (
+        (csv_text(result.configs) if csv is None else csv).encode(),
+        xerr_text(result.xerr).encode(),
+        log_text(result, verdict, command, physics).encode(),
+        readme_text(result, verdict, folder, physics).encode(),
+    )
     plots = plotter.plot_files(data) if plotter is not None else None
     if plots is None:
         from .plot import plot_files
 
         plots = plot_files(data)
-    files.update(plots)
-    return files
+    csv_bytes, xerr_bytes, log_bytes, readme_bytes = texts
+    return {CSV_NAME: csv_bytes, XERR_NAME: xerr_bytes, PLOT_NAME: plots[PLOT_NAME], PNG_NAME: plots[PNG_NAME],
+            LOG_NAME: log_bytes, README_NAME: readme_bytes}
 
 
 def _stage(folder: Path, name: str, data: bytes) -> str:
