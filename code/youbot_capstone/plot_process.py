@@ -100,18 +100,14 @@ class PlotProcess:
         fd, self._request = self._request, None
         try:
             os.set_blocking(fd, False)
-            poller = select.poll()
-            poller.register(fd, select.POLLOUT)
             view = memoryview(request)
             while view:
-                left = deadline - time.monotonic()
-                if left <= 0.0:
+                if not _ready(fd, select.POLLOUT, deadline):
                     return False
-                if poller.poll(left * 1000.0):
-                    try:
-                        view = view[os.write(fd, view):]
-                    except BlockingIOError:
-                        pass
+                try:
+                    view = view[os.write(fd, view):]
+                except BlockingIOError:
+                    pass
             return True
         finally:
             os.close(fd)
@@ -119,19 +115,12 @@ class PlotProcess:
     def _read_reply(self, deadline: float) -> bytes | None:
         """Everything the child writes until it closes the pipe; None at the deadline."""
         chunks = []
-        fd = self._reply
-        poller = select.poll()  # (not select.select: it refuses descriptors above 1023)
-        poller.register(fd, select.POLLIN)  # (POLLHUP at the end too: then read gives b"")
-        while True:
-            left = deadline - time.monotonic()
-            if left <= 0.0:
-                return None
-            if not poller.poll(left * 1000.0):
-                continue
-            chunk = os.read(fd, 1 << 20)
+        while _ready(self._reply, select.POLLIN, deadline):  # (POLLHUP at the end too: then b"")
+            chunk = os.read(self._reply, 1 << 20)
             if not chunk:
                 return b"".join(chunks)
             chunks.append(chunk)
+        return None
 
     def close(self) -> None:
         """Close the pipes, stop the child if it still runs, and reap it.  Safe to call twice."""
@@ -159,6 +148,17 @@ class PlotProcess:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def _ready(fd: int, event: int, deadline: float) -> bool:
+    """Wait until ``fd`` is ready for ``event`` (or hung up); False at the ``time.monotonic`` deadline.
+    (poll, not select.select: that refuses descriptors above 1023.)"""
+    poller = select.poll()
+    poller.register(fd, event)
+    while (left := deadline - time.monotonic()) > 0.0:
+        if poller.poll(left * 1000.0):
+            return True
+    return False
 
 
 def _serve(request_fd: int, reply_fd: int) -> None:
