@@ -26,11 +26,9 @@ import modern_robotics as mr
 import numpy as np
 
 from youbot_capstone import youbot as yb
-from youbot_capstone.feedback_control import NO_GAIN
 from youbot_capstone.planning import plan_task
-from youbot_capstone.simulation import control_constants, control_step_floats, simulate
+from youbot_capstone.simulation import control_step_floats, loop_inputs, simulate
 from youbot_capstone.task import default_task
-from youbot_capstone.trajectory_generator import rows_to_transforms
 
 CLOCKS = {"cpu": time.process_time, "wall": time.perf_counter}
 
@@ -88,13 +86,8 @@ def fast_loop(task, clock=time.process_time) -> tuple[float, int, list[float]]:
     """Seconds for the whole reference of ``task`` through ``simulate``'s kernel, the step count and
     the final configuration."""
     plan = plan_task(task)
-    c = control_constants(task, plan)
-    ref = plan.reference(task.k)
-    Vd, Xd = plan.feedforward(rows_to_transforms(ref), task.k, c.midpoint).tolist(), ref[:, :12].tolist()  # as simulate
-    still = plan.base_still_steps(task.k)
-    targets = plan.configuration_targets(task.k) or [None] * len(Vd)
+    c, Xd, Vd, targets, still, integral = loop_inputs(task, plan, plan.reference(task.k))  # as simulate
     cfg, qdot = task.robot_initial[:12].tolist(), None
-    integral = None if c.Ki is NO_GAIN else [0.0] * 6
     lines = []
     t0 = clock()
     for i in range(len(Vd)):

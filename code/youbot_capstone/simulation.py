@@ -33,7 +33,7 @@ from .task import Task
 from .trajectory_generator import rows_to_transforms, trajectory_rows
 from .youbot import DT, arm_floats, end_effector_pose, pose_floats
 
-__all__ = ["Result", "simulate", "reference_of", "control_constants", "control_step_floats"]
+__all__ = ["Result", "simulate", "reference_of", "control_constants", "loop_inputs", "control_step_floats"]
 
 
 
@@ -86,6 +86,22 @@ def control_constants(task: Task, plan: Plan) -> ControlConstants:
         singularity_gain=task.singularity_gain,
         midpoint=task.jacobian_at == "midpoint",
     )
+
+
+def loop_inputs(task: Task, plan: Plan, ref: NDArray[np.float64]) -> tuple[
+        ControlConstants, list[list[float]], list[list[float]], list, list[bool], list[float] | None]:
+    """What ``simulate`` feeds ``control_step_floats``, step by step, for the reference rows ``ref``:
+    ``(c, Xd, Vd, targets, still, integral)`` — the constants, each step's X_d (its reference row's
+    first 12 values), feedforward twist (all in one vectorised pass) and configuration target (None
+    without a plan's targets), whether the base keeps still, and the starting ∫X_err (None without an
+    integral gain: nothing reads it then).  One place, so that the benchmarks drive the kernel exactly
+    as ``simulate`` does."""
+    c = control_constants(task, plan)
+    k = task.k
+    Vd = plan.feedforward(rows_to_transforms(ref), k, c.midpoint).tolist()
+    targets = plan.configuration_targets(k) or [None] * (len(ref) - 1)
+    integral = None if c.Ki is NO_GAIN else [0.0] * 6
+    return c, ref[:, :12].tolist(), Vd, targets, plan.base_still_steps(k), integral
 
 
 def control_step_floats(
@@ -173,17 +189,10 @@ def simulate(task: Task) -> Result:
     k = task.k
     ref = trajectory_rows(plan.segments, k)  # the segments make their own poses
     n_steps = len(ref) - 1
-    c = control_constants(task, plan)
-    still = plan.base_still_steps(k)
-    targets = plan.configuration_targets(k) or [None] * n_steps
-
     cfg = task.robot_initial[:12].astype(float).tolist()
-    integral = None if c.Ki is NO_GAIN else [0.0] * 6  # without an integral gain nothing reads ∫X_err
     limited_steps = scaled_steps = 0
     t0 = time.perf_counter()
-    Tref_arr = rows_to_transforms(ref)
-    Vd_all = plan.feedforward(Tref_arr, k, c.midpoint).tolist()  # feedforward of every step, in one pass
-    Xd_all = ref[:, :12].tolist()  # the kernel reads X_d as its reference row
+    c, Xd_all, Vd_all, targets, still, integral = loop_inputs(task, plan, ref)
     start, after, errors, applied = cfg, [], [], []
     step, qdot = control_step_floats, None
     for i in range(n_steps):
@@ -205,7 +214,7 @@ def simulate(task: Task) -> Result:
     configs[0, 12] = task.robot_initial[12]
     xerr = np.empty((len(lines), 6))
     xerr[:-1] = _stack(errors, 6)
-    xerr[-1] = se3_log(se3_inv(end_effector_pose(cfg)) @ Tref_arr[-1])
+    xerr[-1] = se3_log(se3_inv(end_effector_pose(cfg)) @ rows_to_transforms(ref[-1:])[0])
     speeds = _stack(applied, 9)
     return Result(
         task=task, plan=plan, reference=ref, configs=configs, xerr=xerr, speeds=speeds,
