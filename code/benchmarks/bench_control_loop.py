@@ -2,17 +2,23 @@
 
 Both loops track the same reference (the default task's) from the same start with the same gains.
 The MR loop is the straightforward implementation with the course's function boundaries, as public
-solutions write it: the reference row -> T_se,d, X from FKinBody, FeedbackControl with TransInv /
-MatrixLog6 / Adjoint, the Jacobian from FKinBody + Adjoint + JacobianBody, numpy.linalg.pinv, and
-NextState with numpy odometry; each step's configuration is kept.  (It has no joint limits, weights
-or posture term, which the fast loop does all of.)  Prints µs per step of both side by side and the
-ratio.
+solutions write it, without waste: the reference row -> T_se,d; T_0e from one FKinBody a step, which
+gives both X = T_sb T_b0 T_0e and the base Jacobian Ad(T_0e⁻¹ T_b0⁻¹) F6; JacobianBody for the arm;
+FeedbackControl with TransInv / MatrixLog6 / Adjoint; ``numpy.linalg.pinv(J_e, 1e-3)`` (the
+course's tolerance option, one SVD); NextState with numpy odometry; each step's configuration is
+kept.  (It has no joint limits, weights or posture term, which the fast loop does all of.)  An
+earlier version of this reference ran FKinBody twice a step and a second SVD for an absolute
+cut-off (3,378 µs a step here against 2,456 µs): the leaner one makes the ratio smaller, and it is
+close to issue 7's (924 µs on the issue's machine, where this package's loop at ce37cb1 took
+47.5 µs and takes 115 µs here: ``bench_baseline.py``).  Prints µs per step of both side by side
+and the ratio.
 
 The two loops run alternately, R times each, and the best of each is reported, so on a shared
 machine both see the same load; by default they are timed by the CPU time of this process
 (``--clock wall`` for wall time), which other users of a shared machine disturb less.  The fast loop
 is ``simulate``'s own kernel (``control_step_floats``) driven over the default task's whole reference,
-checked to end where ``simulate`` ends.  Targets: ≤ 15 µs a step and ≥ 60× the MR loop.
+checked to end where ``simulate`` ends.  Targets: ≤ 15 µs a step (on the issue's machine, about 2.4×
+faster than the project's: ``bench_baseline.py``) and ≥ 60× the MR loop.
 
     python code/benchmarks/bench_control_loop.py [--steps N] [--repeat R] [--clock cpu|wall]
 """
@@ -54,18 +60,15 @@ def mr_next_state(config, controls, dt, max_speed):
     return new
 
 
-def mr_pose(config):
+def mr_pose_and_jacobian(config):
+    """X = T_se and J_e = [J_base | J_arm] from one FKinBody."""
     phi, x, y = config[0:3]
+    T0e = mr.FKinBody(yb.M_0e, yb.B_LIST, config[3:8])
     Tsb = np.array([[np.cos(phi), -np.sin(phi), 0, x], [np.sin(phi), np.cos(phi), 0, y],
                     [0, 0, 1, yb.CHASSIS_HEIGHT], [0, 0, 0, 1]])
-    return Tsb @ yb.T_b0 @ mr.FKinBody(yb.M_0e, yb.B_LIST, config[3:8])
-
-
-def mr_jacobian(config):
-    T0e = mr.FKinBody(yb.M_0e, yb.B_LIST, config[3:8])
     J_base = mr.Adjoint(mr.TransInv(T0e) @ mr.TransInv(yb.T_b0)) @ yb.F6
     J_arm = mr.JacobianBody(yb.B_LIST, config[3:8])
-    return np.hstack((J_base, J_arm))
+    return Tsb @ yb.T_b0 @ T0e, np.hstack((J_base, J_arm))
 
 
 def mr_feedback_control(X, Xd, Xd_next, Kp, Ki, dt, integral):
@@ -96,7 +99,7 @@ def fast_loop(task, clock=time.process_time) -> tuple[float, int, list[float]]:
     return clock() - t0, len(Vd), cfg
 
 
-def mr_loop(task, ref: np.ndarray, steps: int, tolerance: float, clock=time.process_time) -> float:
+def mr_loop(task, ref: np.ndarray, steps: int, clock=time.process_time) -> float:
     """Seconds for ``steps`` passes of the straightforward modern_robotics control loop."""
     dt = 0.01
     config = task.robot_initial[:12].copy()
@@ -106,12 +109,9 @@ def mr_loop(task, ref: np.ndarray, steps: int, tolerance: float, clock=time.proc
     t0 = clock()
     for i in range(steps):
         Xd, Xd_next = row_to_T(ref[i]), row_to_T(ref[i + 1])
-        X = mr_pose(config)
+        X, Je = mr_pose_and_jacobian(config)
         V, Xerr, integral = mr_feedback_control(X, Xd, Xd_next, task.Kp, task.Ki, dt, integral)
-        Je = mr_jacobian(config)
-        # numpy's rcond is relative to the largest singular value; make the cut absolute as ours
-        sv_max = np.linalg.norm(Je, 2)
-        speeds = np.linalg.pinv(Je, rcond=tolerance / sv_max) @ V
+        speeds = np.linalg.pinv(Je, 1e-3) @ V
         config = mr_next_state(config, speeds, dt, max_speed)
         lines.append(np.append(config, ref[i + 1, 12]))
         errors.append(Xerr)
@@ -133,12 +133,13 @@ def main(argv: list[str] | None = None) -> None:
         seconds, n_fast, last = fast_loop(task, clock)
         fast.append(seconds / n_fast)
         steps = min(args.steps, n_fast)
-        slow.append(mr_loop(task, ref, steps, task.sv_tolerance, clock) / steps)
+        slow.append(mr_loop(task, ref, steps, clock) / steps)
     assert np.abs(np.array(last) - result.configs[-1, :12]).max() < 1e-12  # the loop simulate runs
     fast_us, mr_us = min(fast) * 1e6, min(slow) * 1e6
     print(f"{'loop (' + args.clock + ' time)':28s} {'µs/step':>9s}")
-    print(f"{'youbot-capstone simulate':28s} {fast_us:9.1f}   ({n_fast} steps, default task; target <= 15)")
-    print(f"{'modern_robotics loop':28s} {mr_us:9.1f}   ({steps} steps)")
+    print(f"{'youbot-capstone simulate':28s} {fast_us:9.1f}   ({n_fast} steps, default task; target <= 15 on the "
+          "issue's machine: bench_baseline.py)")
+    print(f"{'modern_robotics loop':28s} {mr_us:9.1f}   ({steps} steps, one FKinBody and one SVD a step)")
     print(f"speed-up: {mr_us / fast_us:.1f}x   (target >= 60x; best of {args.repeat} alternating runs each)")
 
 

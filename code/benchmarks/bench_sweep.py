@@ -88,13 +88,21 @@ def _run_tree(code: Path, args: argparse.Namespace) -> tuple[float, float]:
     return cpu, wall
 
 
-def against(args: argparse.Namespace) -> None:
+def export_tree(rev: str, dest: str | Path) -> Path:
+    """Git revision ``rev``'s ``code`` folder written into ``dest`` (``git archive``: this clone is not
+    touched); returns it, to put on PYTHONPATH.  Exits with a one-line message without that revision."""
     repo = Path(__file__).resolve().parents[2]
+    done = subprocess.run(["git", "-C", str(repo), "archive", rev, "code"], capture_output=True)
+    if done.returncode:
+        raise SystemExit(f"error: cannot export {rev} from {repo} (a full git clone with that revision is needed): "
+                         f"{done.stderr.decode(errors='replace').strip()}")
+    subprocess.run(["tar", "-x", "-C", str(dest)], input=done.stdout, check=True)
+    return Path(dest) / "code"
+
+
+def against(args: argparse.Namespace) -> None:
     with tempfile.TemporaryDirectory() as tmp:
-        archive = subprocess.run(["git", "-C", str(repo), "archive", args.against, "code"], check=True,
-                                 stdout=subprocess.PIPE).stdout
-        subprocess.run(["tar", "-x", "-C", tmp], input=archive, check=True)
-        trees = {"this tree": CODE, args.against: Path(tmp) / "code"}
+        trees = {"this tree": CODE, args.against: export_tree(args.against, tmp)}
         runs: dict[str, list[tuple[float, float]]] = {name: [] for name in trees}
         print(f"sweep {args.n} --seed {args.seed} --jobs {args.jobs}, alternately; {_load()}")
         for _ in range(args.repeat):
