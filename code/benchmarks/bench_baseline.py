@@ -11,7 +11,7 @@ Python over numpy; the old kernel used more numpy, so the ratio is an estimate: 
 Measured for each version, alternately (subprocesses with that version's ``code`` on PYTHONPATH):
 
 - the control step: ``simulate(default_task())``'s own loop time (``Result.elapsed``, the wall
-  time that version's loop reports) over its steps, best of ``--repeat``;
+  time that version's loop reports) over its steps, best of ``--rounds`` × ``--repeat`` runs;
 - the sweep: wall and CPU time of ``youbot-capstone sweep N --quiet`` (no physics, all cores,
   seed 0; ``bench_sweep.py``'s subprocess), best of ``--sweep-repeat``.
 
@@ -46,7 +46,7 @@ from youbot_capstone.task import default_task
 task = default_task()
 runs = [simulate(task) for _ in range(int(sys.argv[1]))]
 n = len(runs[0].reference) - 1
-print(json.dumps({"step_us": min(r.elapsed for r in runs) / n * 1e6, "steps": n}))
+print(json.dumps(min(r.elapsed for r in runs) / n * 1e6))
 """
 
 
@@ -55,7 +55,7 @@ def step_us(code: Path, repeat: int) -> float:
     env = dict(os.environ, PYTHONPATH=str(code))
     out = subprocess.run([sys.executable, "-c", STEP_SCRIPT, str(repeat)], env=env, check=True,
                          capture_output=True, text=True).stdout
-    return json.loads(out.strip().splitlines()[-1])["step_us"]
+    return json.loads(out.strip().splitlines()[-1])
 
 
 def main(argv: list[str] | None = None) -> None:
