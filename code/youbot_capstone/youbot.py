@@ -153,7 +153,7 @@ def pose_floats(c: list[float]) -> tuple[tuple[float, ...], ...]:
 
 
 def arm_floats(t1: float, t2: float, t3: float, t4: float, t5: float) -> tuple[float, ...]:
-    """``arm``: the 14 numbers that define the Jacobian of joint angles J1..J5 in the arm-plane frame
+    """``arm``: the 19 numbers that define the Jacobian of joint angles J1..J5 in the arm-plane frame
     A = Rz(φ + θ1) (axes radial, tangential, up; origin at {e}); they do not depend on the chassis.
 
     ``(x0, x1, x2, y0, y1, z0, z1, z2, dx, dy, c1, s1, radius, dr2, dz2, dr3, dz3, dr4, dz4)`` — A's
