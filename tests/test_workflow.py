@@ -3,11 +3,13 @@ and the notebook."""
 
 from __future__ import annotations
 
+import re
 import shutil
 
 import numpy as np
 import pytest
 
+from committed import assert_reproduces
 from conftest import RESULTS, ROOT
 from youbot_capstone.cli import main
 from youbot_capstone.csv_io import read_csv
@@ -248,6 +250,14 @@ def test_singularity_term_changes_nothing_on_a_run_that_stays_away(default_resul
 # --- controller variants -------------------------------------------------------------------------
 
 
+def variants_physics_column(line: str) -> tuple[str, str]:
+    """results/variants/README.txt's table: (the row up to its physics column, the physics column).
+
+    The dashes under the column are the engine's too: their run is as long as the widest cell."""
+    m = re.search(r"cube (?:NOT )?at the goal \(|-+$", line)
+    return (line, "") if m is None else (line[: m.start()], line[m.start() :])
+
+
 def test_committed_variants_are_what_the_runscript_writes_and_teach_what_the_readme_says(tmp_path, monkeypatch):
     import runpy
 
@@ -255,7 +265,8 @@ def test_committed_variants_are_what_the_runscript_writes_and_teach_what_the_rea
     monkeypatch.chdir(tmp_path)  # run as from the repository root, into results/variants
     assert module["main"](["--out", "results/variants"]) == 0
     fresh, committed = tmp_path / "results" / "variants", RESULTS / "variants"
-    assert (fresh / "README.txt").read_text() == (committed / "README.txt").read_text()
+    # the table's last column is the MuJoCo replay's: by value (±0.5 mm) unless under .ci/lock.txt
+    assert_reproduces(fresh / "README.txt", committed / "README.txt", variants_physics_column)
     for folder, *_ in module["VARIANTS"]:
         assert (fresh / folder / "task.toml").read_text() == (committed / folder / "task.toml").read_text()
     rows = {line.split("  ")[0]: line for line in (committed / "README.txt").read_text().splitlines()}
@@ -268,6 +279,27 @@ def test_committed_variants_are_what_the_runscript_writes_and_teach_what_the_rea
 
     assert cli(["run", "results/variants/pi_only", "--out", str(tmp_path / "pi"), "--quiet"]) == 1
     assert "controller: PI only" in (tmp_path / "pi" / "log.txt").read_text()
+
+
+@pytest.mark.parametrize("old, new, fails", [
+    ("(0.5 mm off)", "(0.4 mm off)", False),  # mujoco 4.2.0's last digit
+    ("(1414 mm off)", "(999 mm off)", True),  # and the dashes under the column get shorter
+    ("(0.5 mm off)", "(1.1 mm off)", True),
+    ("cube at the goal (0.2 mm off)", "cube NOT at the goal (0.2 mm off)", True),
+    ("moves 6.9 mm while", "moves 7.0 mm while", True),  # the kinematic check's column
+])
+def test_the_variants_table_compares_its_physics_column_by_value(tmp_path, old, new, fails):
+    from committed import locked
+
+    committed = RESULTS / "variants" / "README.txt"
+    text = committed.read_text()
+    assert old in text
+    (tmp_path / "README.txt").write_text(text.replace(old, new))
+    if fails or locked():
+        with pytest.raises(AssertionError, match="README.txt"):
+            assert_reproduces(tmp_path / "README.txt", committed, variants_physics_column)
+    else:
+        assert_reproduces(tmp_path / "README.txt", committed, variants_physics_column)
 
 
 # --- the notebook --------------------------------------------------------------------------------

@@ -130,7 +130,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from .outputs import render_outputs, write_files
     from .plot_process import PlotProcess
     from .simulation import simulate
-    from .task import TaskError, load_task
+    from .task import TaskError, load_task, task_path
 
     try:
         task = load_task(args.task)
@@ -139,6 +139,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     try:
         out = _output_dir(args.task, args.out)
         _check_dir(out)
+        shown_task, task_copy = _task_in_outputs(task_path(args.task), task.text, out)
     except UsageError as exc:
         return _fail(str(exc))
     say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
@@ -159,7 +160,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         physics = _throw_replay(task, written)
         say("Writing error plot data.")
         files = render_outputs(result, verdict, command=command, folder=_display(out), physics=physics, csv=csv,
-                               plotter=plotter)
+                               plotter=plotter, task_arg=shown_task)
+        files.update(task_copy)
     try:
         _prepare_dir(out)
         paths = write_files(out, files)
@@ -176,6 +178,36 @@ def cmd_run(args: argparse.Namespace) -> int:
     say(verdict.summary())
     say("Done.")
     return EXIT_OK if verdict.ok else EXIT_WRONG
+
+
+def _task_in_outputs(task_file: Path, text: str, out: Path) -> tuple[str, dict[str, bytes]]:
+    """The TASK that README.txt's commands name, and the task file to write beside the outputs.
+
+    Outputs in the task file's own folder: its commands name that folder (or the file, if it is not
+    called task.toml), and nothing more is written.  Outputs elsewhere (``--out DIR``): DIR gets the
+    task.toml they were made from, so that DIR, like a results folder, reproduces and replays on its
+    own; a DIR/task.toml holding another task is refused (it is the user's, not an output)."""
+    from .task import TASK_FILE
+
+    try:
+        home = out.exists() and os.path.samefile(out, task_file.parent)
+    except OSError:
+        home = False
+    if home:
+        return _display(out if task_file.name == TASK_FILE else task_file), {}
+    data, there = text.encode(), out / TASK_FILE
+    held: bytes | None = None  # what DIR/task.toml holds (None: nothing; b"" anything not a readable file)
+    if there.is_symlink() or there.exists():
+        try:
+            held = there.read_bytes() if there.is_file() and there.stat().st_size <= len(data) else b""
+        except OSError:
+            held = b""
+    if held == data:
+        return _display(out), {}
+    if held is not None:
+        raise UsageError(f"--out: {safe_text(str(there))} holds another task (a run writes the task.toml of its "
+                         "outputs there): choose another folder, or remove that file")
+    return _display(out), {TASK_FILE: data}
 
 
 def _throw_replay(task, configs) -> tuple[object | None, str | None]:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import math
 import os
+import shlex
 import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -270,8 +271,12 @@ def _obstacle_lines(result: Result, verdict: Verdict) -> list[str]:
     ]
 
 
-def readme_text(result: Result, verdict: Verdict, folder: str, physics: tuple[Any, str | None] = (None, None)) -> str:
+def readme_text(result: Result, verdict: Verdict, folder: str, physics: tuple[Any, str | None] = (None, None),
+                task_arg: str | None = None) -> str:
     """README.txt of a results folder: controller, gains, cube poses, initial error, what it shows.
+
+    ``task_arg`` is the TASK its replay and Reproduce commands name (default: ``folder``, which holds the
+    task.toml); it is shell-quoted there, so the commands work when pasted.
 
     For a throw task also the throw's plan and ``physics`` = (its ``ReplayResult`` or None, why not).
     """
@@ -283,6 +288,7 @@ def readme_text(result: Result, verdict: Verdict, folder: str, physics: tuple[An
     worst = max(range(6), key=lambda i: st.overshoot[i])
     conv = (f"|X_err| stays below {CONVERGED:g} from t = {st.converged_time:.2f} s"
             if st.converged_time is not None else f"|X_err| never settles below {CONVERGED:g}")
+    shown = shlex.quote(folder if task_arg is None else task_arg)
     lines = [
         f"{folder} — youbot-capstone {__version__}",
         "",
@@ -321,21 +327,22 @@ def readme_text(result: Result, verdict: Verdict, folder: str, physics: tuple[An
         "  Xerr.pdf    plot of the six components of X_err against time (Xerr.png: the same)",
         "  log.txt     the program called with this input, and what it did",
         "",
-        f"Physics (optional [sim] extra): `youbot-capstone replay {folder}` plays the CSV in the",
+        f"Physics (optional [sim] extra): `youbot-capstone replay {shown}` plays the CSV in the",
         "MuJoCo stand-in for Scene 6; render a video with",
-        f"`youbot-capstone replay {folder} --video FILE.mp4`.",
+        f"`youbot-capstone replay {shown} --video FILE.mp4`.",
         "",
-        f"Reproduce: youbot-capstone run {folder}",
+        f"Reproduce: youbot-capstone run {shown}",
     ]
     return "\n".join(lines) + "\n"
 
 
 def render_outputs(result: Result, verdict: Verdict, *, command: str, folder: str,
                    physics: tuple[Any, str | None] = (None, None), csv: str | None = None,
-                   plotter: Any = None) -> dict[str, bytes]:
+                   plotter: Any = None, task_arg: str | None = None) -> dict[str, bytes]:
     """All output files of a run, by name, as bytes (nothing is written yet).
 
-    ``command`` and ``folder`` are user text: made safe (one line, no undecodable bytes) here.
+    ``command`` and ``folder`` are user text: made safe (one line, no undecodable bytes) here, as is
+    ``task_arg``, the TASK that README.txt's commands name (default: ``folder``, see ``readme_text``).
     ``physics`` is a throw task's replay (``ReplayResult`` or None, and why not), for README.txt and log.txt.
     ``csv`` is ``csv_text(result.configs)`` when the caller has it already (``run`` checks it).
     ``plotter`` is a started ``plot_process.PlotProcess`` to draw the plot (None: drawn here); if it
@@ -349,7 +356,7 @@ def render_outputs(result: Result, verdict: Verdict, *, command: str, folder: st
         (csv_text(result.configs) if csv is None else csv).encode(),
         xerr_text(result.xerr).encode(),
         log_text(result, verdict, command, physics).encode(),
-        readme_text(result, verdict, folder, physics).encode(),
+        readme_text(result, verdict, folder, physics, None if task_arg is None else safe_text(task_arg)).encode(),
     )
     plots = plotter.plot_files(data) if plotter is not None else None
     if plots is None:
