@@ -20,7 +20,7 @@ from youbot_capstone.cli import main
 from youbot_capstone.csv_io import MAX_CSV_LINES, CSVError, read_csv
 from youbot_capstone.errors import PlanningError, UserError, folder_problem, safe_text
 from youbot_capstone.feasibility import MAX_CONTROL_STEPS, MAX_REPLAY_STEPS
-from youbot_capstone.planning import error_response, settle_time
+from youbot_capstone.settling import error_response, settle_time
 from youbot_capstone.task import (  # the public names of task.py survive its split
     TASK_KEYS,
     Task,

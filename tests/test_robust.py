@@ -224,7 +224,7 @@ def test_grid_corner_is_why_a_box_is_not_enough():
 
 
 def test_settle_time_is_exact_across_critical_damping_and_skips_unfed_axes():
-    from youbot_capstone.planning import error_response, settle_time
+    from youbot_capstone.settling import error_response, settle_time
 
     I = np.eye(6)
     times = [settle_time(2.0 * I, ki * I, 0.9)[0] for ki in (0.99999999, 1.0, 1.00000001)]

@@ -15,16 +15,30 @@ is (and {e} must lie in the arm's vertical plane, else there is no solution); wi
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
 import numpy.typing as npt
 from numpy.typing import NDArray
 
-from .planning import planar_arm_ik
-from .youbot import ARM_BASE_X, DEFAULT_JOINT_LIMITS, JointLimits, end_effector_pose
+from .errors import PlanningError
+from .youbot import (
+    ARM_BASE_X,
+    ARM_BASE_Z,
+    CHASSIS_HEIGHT,
+    CUBE_SIZE,
+    DEFAULT_JOINT_LIMITS,
+    J2_HEIGHT,
+    J2_OFFSET_X,
+    L2,
+    L3,
+    L4,
+    JointLimits,
+    end_effector_pose,
+)
 
-__all__ = ["IKError", "configuration_for_pose"]
+__all__ = ["IKError", "configuration_for_pose", "planar_arm_ik", "nominal_posture"]
 
 #: A pose whose z_e is this close to vertical (|horizontal part| below it) is treated as vertical:
 #: its yaw ψ and roll θ5 then only matter through ψ + θ5 (or ψ - θ5).
@@ -164,3 +178,77 @@ def configuration_for_pose(
     if np.abs(reached - T).max() > 1e-9:  # a pose the factorisation cannot represent exactly
         raise IKError("no configuration of the youBot has exactly this {e} pose")
     return config
+
+
+# --- the planar arm chain, and the posture the null-space term pulls toward ---------------------------
+
+
+def planar_arm_ik(radius: float, height: float, pitch: float) -> NDArray[np.float64] | None:
+    """Arm angles (J1 = J5 = 0, elbow with J3 < 0) putting {e} at ``radius`` ahead of the J1 axis,
+    ``height`` above the floor, with z_e pitched by ``pitch`` from straight up (π: pointing down).
+
+    Returns None when the point is out of reach.
+
+    Example Input: ``planar_arm_ik(0.28, 0.075, math.radians(165))``
+    Output: ``[0, -0.607, -1.675, -0.598, 0]`` (the pitches sum to -165°)
+    """
+    a4 = -pitch  # cumulative pitch of the last link: z_e = (-sin a4, cos a4) in (radial, up)
+    er = radius - J2_OFFSET_X
+    ez = height - (CHASSIS_HEIGHT + ARM_BASE_Z + J2_HEIGHT)
+    wr, wz = er + L4 * math.sin(a4), ez - L4 * math.cos(a4)  # the J4 axis
+    c3 = (wr * wr + wz * wz - L2 * L2 - L3 * L3) / (2.0 * L2 * L3)
+    if abs(c3) > 1.0:
+        return None
+    j3 = -math.acos(c3)
+    A, B = L2 + L3 * math.cos(j3), L3 * math.sin(j3)
+    j2 = math.atan2(-wr, wz) - math.atan2(B, A)
+    return np.array([0.0, j2, j3, a4 - j2 - j3, 0.0])
+
+
+def nominal_posture(
+    pitch: float,
+    grasp_height: float,
+    standoff_height: float,
+    limits: JointLimits | None = DEFAULT_JOINT_LIMITS,
+) -> NDArray[np.float64]:
+    """The arm posture the null-space term pulls toward: ready to grasp, far from the limits.
+
+    {e} at the grasp pitch, halfway between the grasp and standoff heights, at the reach (distance
+    ahead of J1) that maximises the smallest distance of J2..J4 to their limits at both the grasp
+    and the standoff height.  The base then parks so that the cube lies at that reach.  Raises
+    ``PlanningError`` (``trajectory.grasp_pitch``) when no reach keeps both postures within the limits.
+    """
+    key = None if limits is None else (tuple(np.asarray(limits.lower, float).tolist()),
+                                       tuple(np.asarray(limits.upper, float).tolist()))
+    return _nominal_posture(float(pitch), float(grasp_height), float(standoff_height), key).copy()
+
+
+@functools.lru_cache(maxsize=64)
+def _nominal_posture(pitch: float, grasp_height: float, standoff_height: float,
+                     limits_key: tuple[tuple[float, ...], tuple[float, ...]] | None) -> NDArray[np.float64]:
+    """``nominal_posture`` on hashable inputs, kept: a sweep's tasks share their arm settings."""
+    limits = None if limits_key is None else JointLimits(np.array(limits_key[0]), np.array(limits_key[1]))
+    lim = limits if limits is not None else DEFAULT_JOINT_LIMITS  # off: still choose away from them
+    low = CUBE_SIZE / 2 + grasp_height
+    high = low + standoff_height
+    best, best_margin = None, -math.inf
+    for radius in np.arange(0.12, 0.55, 0.0025):
+        margin = math.inf
+        for h in (low, high):
+            th = planar_arm_ik(float(radius), h, pitch)
+            if th is None:
+                margin = -math.inf
+                break
+            margin = min(margin, float(np.min(th[1:4] - lim.lower[1:4])), float(np.min(lim.upper[1:4] - th[1:4])))
+        if margin > best_margin:
+            best, best_margin = float(radius), margin
+    if best is None or (limits is not None and best_margin < 0.0):
+        where = "within the joint limits" if limits is not None else "at all"
+        raise PlanningError(
+            "trajectory.grasp_pitch",
+            f"at {math.degrees(pitch):.0f}° the arm cannot reach the grasp and standoff heights {where} "
+            f"(best margin {best_margin:.2f} rad); pitches of 150-180° work with the default limits",
+        )
+    th = planar_arm_ik(best, 0.5 * (low + high), pitch)
+    assert th is not None
+    return th

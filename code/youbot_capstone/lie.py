@@ -34,6 +34,7 @@ __all__ = [
     "so3_log_many",
     "se3_log_many",
     "relative_twists",
+    "wrap_quarter_turn",
 ]
 
 # Below this angle the series expansions are used: their truncation error (θ⁴/120 relative) is
@@ -59,6 +60,16 @@ def rot_z(angle: float) -> NDArray[np.float64]:
     """Rotation matrix about +z by ``angle`` [rad]."""
     c, s = math.cos(angle), math.sin(angle)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def wrap_quarter_turn(angle: float) -> float:
+    """|angle| modulo a quarter turn (the cube's 90° symmetry about its vertical axis), in [0, π/4].
+
+    Example Input: ``wrap_quarter_turn(-math.pi / 2 - 0.1)``
+    Output: ``0.1``
+    """
+    a = math.fmod(abs(angle), math.pi / 2)
+    return min(a, math.pi / 2 - a)
 
 
 def so3_exp(omega_theta: npt.ArrayLike) -> NDArray[np.float64]:

@@ -27,7 +27,7 @@ from .errors import safe_text
 from .feedback_control import gain_diagonal
 from .lie import rotation_angle
 from .manipulability import ACTIVE_BELOW, ELBOW_AREA, elbow_manipulability
-from .planning import CONVERGED
+from .settling import SETTLE_TOLERANCE
 from .simulation import Result
 from .youbot import DT, end_effector_pose
 
@@ -82,7 +82,7 @@ def error_stats(result: Result) -> ErrorStats:
     """Convergence figures of a run's X_err."""
     e = result.xerr
     norm = np.linalg.norm(e, axis=1)
-    above = np.flatnonzero(norm >= CONVERGED)
+    above = np.flatnonzero(norm >= SETTLE_TOLERANCE)
     conv_line = 0 if len(above) == 0 else int(above[-1]) + 1
     converged = None if conv_line >= len(norm) else conv_line * DT
     X0 = end_effector_pose(result.configs[0])
@@ -169,10 +169,10 @@ def _settle_text(plan, task) -> str:
     if task.settle is not None:
         need = f"the task asks for at least {task.settle:.2f} s"
     elif plan.settle_capped:
-        need = (f"the feedback needs more than {plan.settle:.0f} s to bring |X_err| below {CONVERGED:g} "
+        need = (f"the feedback needs more than {plan.settle:.0f} s to bring |X_err| below {SETTLE_TOLERANCE:g} "
                 "(a slow integral mode): capped there")
     elif plan.settle > 0:
-        need = f"the feedback needs {plan.settle:.2f} s (twice its time to |X_err| < {CONVERGED:g})"
+        need = f"the feedback needs {plan.settle:.2f} s (twice its time to |X_err| < {SETTLE_TOLERANCE:g})"
     else:
         need = "no feedback settling is needed"
     longer = "the motion" if plan.motion_time >= plan.settle else "the feedback"
@@ -241,7 +241,7 @@ def log_text(result: Result, verdict: Verdict, command: str, physics: tuple[Any,
         f"joint-limit zeroing in {result.limited_steps} steps, speed scaling in {result.scaled_steps}",
         f"  {manipulability_text(result)}",
         "Writing error plot data.",
-        f"  |X_err| < {CONVERGED:g} from t = "
+        f"  |X_err| < {SETTLE_TOLERANCE:g} from t = "
         + (f"{st.converged_time:.2f} s" if st.converged_time is not None else "never")
         + f" (segment 1 ends at {st.segment1_end:.2f} s, the gripper closes at {st.grasp_time:.2f} s)",
         verdict.summary(),
@@ -281,8 +281,8 @@ def readme_text(result: Result, verdict: Verdict, folder: str, physics: tuple[An
         from .throw import report as throw_report
     st = error_stats(result)
     worst = max(range(6), key=lambda i: st.overshoot[i])
-    conv = (f"|X_err| stays below {CONVERGED:g} from t = {st.converged_time:.2f} s"
-            if st.converged_time is not None else f"|X_err| never settles below {CONVERGED:g}")
+    conv = (f"|X_err| stays below {SETTLE_TOLERANCE:g} from t = {st.converged_time:.2f} s"
+            if st.converged_time is not None else f"|X_err| never settles below {SETTLE_TOLERANCE:g}")
     lines = [
         f"{folder} — youbot-capstone {__version__}",
         "",

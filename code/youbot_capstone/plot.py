@@ -21,7 +21,7 @@ from matplotlib.ticker import FixedLocator, FuncFormatter, NullFormatter
 from . import __version__
 from .errors import safe_text
 from .outputs import COMPONENTS, PLOT_DPI, PLOT_NAME, PNG_NAME, PlotData, plot_data
-from .planning import CONVERGED
+from .settling import SETTLE_TOLERANCE
 from .simulation import Result
 
 __all__ = ["error_plot", "figure_bytes", "plot_files"]
@@ -58,7 +58,7 @@ def error_plot(data: PlotData | Result, title: str = "") -> Figure:
     # costs more than the rest of the plot
     axes[2].yaxis.set_major_formatter(FuncFormatter(_decade_label))
     axes[2].yaxis.set_minor_formatter(NullFormatter())
-    axes[2].axhline(CONVERGED, color="0.4", linestyle="-.", linewidth=0.9, label=f"{CONVERGED:g}")
+    axes[2].axhline(SETTLE_TOLERANCE, color="0.4", linestyle="-.", linewidth=0.9, label=f"{SETTLE_TOLERANCE:g}")
     axes[2].set_ylim(max(1e-9, norm.min() / 3), norm.max() * 3)
     axes[2].set_ylabel("|X_err|")
     axes[2].legend(loc="upper right", fontsize=9)

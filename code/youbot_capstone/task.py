@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 from .errors import TaskError, read_user_file, safe_text, user_input_errors
 from .feasibility import MAX_LINES, check_feasible
 from .feedback_control import SV_TOLERANCE
+from .inverse_kinematics import IKError, configuration_for_pose
 from .obstacles.geometry import (
     DEFAULT_CLEARANCE,
     DEFAULT_ITERATIONS,
@@ -499,8 +500,6 @@ def parse_task(data: dict[str, Any], *, source: str = "<dict>", text: str = "") 
 def _start_on_reference(Tse_initial: NDArray[np.float64], chassis: NDArray[np.float64] | None,
                         limits: JointLimits | None) -> NDArray[np.float64]:
     """The start for ``robot.initial = "on_reference"``: {e} exactly at Tse_initial (closed-form IK)."""
-    from .inverse_kinematics import IKError, configuration_for_pose  # it imports planning, which imports us
-
     try:
         return configuration_for_pose(Tse_initial, chassis, limits)
     except IKError as exc:

@@ -20,6 +20,8 @@ import numpy as np
 import numpy.typing as npt
 from numpy.typing import NDArray
 
+from .lie import rot_z
+
 # --- chassis -----------------------------------------------------------------------------------
 r = 0.0475  # [m] wheel radius
 l = 0.235  # [m] half the front-back distance between the wheels (2l = 0.47)  # noqa: E741
@@ -89,6 +91,19 @@ DT = 0.01  # [s] one CSV line
 #: large initial errors.
 MAX_WHEEL_SPEED = 25.0  # [rad/s]
 MAX_JOINT_SPEED = 3.0  # [rad/s]
+
+
+def cube_pose(xytheta: npt.ArrayLike) -> NDArray[np.float64]:
+    """T_sc of a cube resting on the floor at ``(x, y, θ)``: its centre half an edge up.
+
+    Example Input: ``cube_pose([0, -1, -np.pi / 2])``
+    Output: ``[[0, 1, 0, 0], [-1, 0, 0, -1], [0, 0, 1, 0.025], [0, 0, 0, 1]]``
+    """
+    x, y, theta = (float(v) for v in xytheta)
+    T = np.eye(4)
+    T[:3, :3] = rot_z(theta)
+    T[:3, 3] = (x, y, CUBE_SIZE / 2)
+    return T
 
 
 class JointLimits(NamedTuple):

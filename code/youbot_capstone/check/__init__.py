@@ -24,13 +24,13 @@ from functools import partial
 import numpy as np
 import numpy.typing as npt
 
-from ..obstacles.clearance import obstacle_criterion
 from ..task import Task
 from . import criteria as c
 from . import scene6 as s6
 from .core import FAIL, PASS, REPORTED, Criterion, Facts, Limit, Result, Verdict, generic_summary, wrap_quarter_turn
 from .criteria import PROJECT_LIMITS, SCENE6_LIMITS
 from .scene6 import cube_poses_from_csv
+from .variants import obstacle_criterion, release_in_flight
 
 __all__ = [
     "check_csv", "Verdict", "Result", "Limit", "RULES", "TOLERANCES", "PROJECT_LIMITS", "SCENE6_LIMITS",
@@ -61,13 +61,6 @@ RULES: dict[str, list[Criterion]] = {
         _reported(c.held_open), _reported(c.still_while_opening),
     ],
 }
-def release_in_flight(facts: Facts) -> Result | None:
-    """A throw's release mid-air (``throw.criteria``; imported here late: it builds on ``check.core``)."""
-    from ..throw.criteria import release_in_flight as criterion
-
-    return criterion(facts)
-
-
 #: A throw task (``[throw] target``): the project's rules with the release criteria (at the goal,
 #: upright, resting height, {e} still while opening) swapped for the release mid-air.
 RULES["throw"] = [crit for crit in RULES["project"] if crit not in (

@@ -13,15 +13,15 @@ import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ..lie import se3_inv
-from ..planning import cube_pose
+from ..gripper import GripperEvent, carried_cube, cube_in_gripper, gripper_events
+from ..lie import wrap_quarter_turn
 from ..task import Task
-from ..youbot import DT, GRIPPER_LINES, end_effector_poses
+from ..youbot import DT, GRIPPER_LINES, cube_pose, end_effector_poses
 
 __all__ = [
     "PASS", "FAIL", "REPORTED", "Limit", "Result", "Verdict", "Facts", "GripperEvent", "Criterion",
@@ -135,29 +135,7 @@ def report(name: str, message: str, *, figure: float | None = None, unit: str = 
                   dict(figures or {}))
 
 
-def wrap_quarter_turn(angle: float) -> float:
-    """|angle| modulo the cube's 90° symmetry, in [0, π/4]."""
-    a = math.fmod(abs(angle), math.pi / 2)
-    return min(a, math.pi / 2 - a)
-
-
 # --- the CSV's facts, computed once and shared by the criteria --------------------------------------
-
-
-class GripperEvent(NamedTuple):
-    """One change of the gripper column: the line whose value differs from the line before."""
-
-    line: int
-    state: int  #: 1 closes, 0 opens
-
-    @property
-    def time(self) -> float:
-        """[s] from the first line."""
-        return self.line * DT
-
-    @property
-    def kind(self) -> str:
-        return "close" if self.state == 1 else "open"
 
 
 class Facts:
@@ -170,8 +148,7 @@ class Facts:
     @cached_property
     def events(self) -> list[GripperEvent]:
         """Every change of the gripper column, in order."""
-        g = self.C[:, 12]
-        return [GripperEvent(int(i), int(g[i])) for i in np.flatnonzero(np.diff(g) != 0) + 1]
+        return gripper_events(self.C)
 
     def first(self, kind: str, after: int = -1) -> GripperEvent | None:
         """The first ``"close"`` or ``"open"`` event after line ``after``."""
@@ -233,15 +210,13 @@ class Facts:
     def T_ec(self) -> NDArray[np.float64]:
         """The cube in {e} from the close on: where it was, centred along y_e by the closing fingers."""
         assert self.close is not None
-        T_ec = se3_inv(self.pose(self.close)) @ self.cube_start
-        T_ec[1, 3] = 0.0
-        return T_ec
+        return cube_in_gripper(self.pose(self.close), self.cube_start)
 
     @cached_property
     def carried(self) -> NDArray[np.float64]:
         """T_sc of the rigidly carried cube from the close to the open (inclusive)."""
         assert self.close is not None and self.open is not None
-        return self.poses_of(self.close, self.open + 1) @ self.T_ec
+        return carried_cube(self.poses_of(self.close, self.open + 1), self.T_ec)
 
     def held_lines(self, line: int) -> int:
         """How many lines from ``line`` on keep the gripper value of ``line``."""

@@ -19,8 +19,9 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from ..gripper import infer_cube_poses
 from ..lie import se3_inv
-from ..youbot import CUBE_SIZE, FINGER_LENGTH, end_effector_poses
+from ..youbot import CUBE_SIZE, FINGER_LENGTH
 from .core import Facts, Result, judge, report
 from .criteria import SCENE6_LIMITS, closing_axis_off_faces, released_position, released_yaw, to_mm
 
@@ -122,29 +123,14 @@ def _xytheta(T: NDArray[np.float64]) -> list[float]:
 def cube_poses_from_csv(configs: NDArray[np.float64]) -> tuple[list[float], list[float]] | None:
     """The cube poses a CSV implies, knowing nothing of the task: ``(x, y, θ)`` where it is taken and put.
 
-    The cube is where {e} is when the gripper first closes (its centre under {e}, square-on to the
-    closing axis y_e) and rides rigidly to where {e} is when it next opens.  θ is modulo 90° (the
-    cube's symmetry), in (-π/4, π/4].  None when the gripper does not close and then open.
+    ``gripper.infer_cube_poses``, the reading ``grade`` makes too: the cube is taken under {e} at
+    the first close (θ the yaw of the closing axis y_e, modulo 90°, in (-π/4, π/4]) and rides rigidly
+    to the next open.  None when the gripper does not close and then open.
 
     Example Input: ``cube_poses_from_csv(read_csv("results/best/youbot.csv"))``
     Output: ``([1.000, 0.000, 0.000], [0.000, -1.000, 0.000])`` (to about 1 mm; -π/2 ≡ 0 mod 90°)
     """
-    C = np.asarray(configs, dtype=float)
-    g = C[:, 12]
-    changes = np.flatnonzero(np.diff(g) != 0) + 1
-    closes = [int(i) for i in changes if g[i] == 1]
-    if not closes:
+    found = infer_cube_poses(configs)
+    if found is None or found.put is None:
         return None
-    opens = [int(i) for i in changes if g[i] == 0 and i > closes[0]]
-    if not opens:
-        return None
-    Te, To = end_effector_poses(C[[closes[0], opens[0]]])
-
-    def pose(T: NDArray[np.float64]) -> list[float]:
-        ye = T[:3, 1]
-        theta = math.atan2(ye[1], ye[0]) - math.pi / 2  # the cube's y axis along the closing axis
-        theta = math.remainder(theta, math.pi / 2)
-        return [float(T[0, 3]), float(T[1, 3]), theta if theta > -math.pi / 4 else theta + math.pi / 2]
-
-    return pose(Te), pose(To)
-
+    return list(found.taken), list(found.put)

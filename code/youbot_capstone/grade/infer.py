@@ -11,6 +11,9 @@ a line:
   (modulo the cube's 90° symmetry; x_e's when y_e is within 30° of vertical).
 * **cube goal** (x, y, θ): the cube carried rigidly from the grasp ({e}'s pose at the grasp and
   the cube resting at the start fix the cube in {e}), read off at the release line.
+(The events, the cube start and goal are ``gripper.infer_cube_poses``'s, the reading ``check --scene6``
+makes too.)
+
 * **initial error**: {e} at the first line against ``T_se,initial`` (the reference's first pose).
 """
 
@@ -21,13 +24,11 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
-from numpy.typing import NDArray
 
-from ..check import wrap_quarter_turn
-from ..lie import rotation_angle, se3_inv
-from ..planning import cube_pose
+from ..gripper import gripper_events, infer_cube_poses
+from ..lie import rotation_angle, wrap_quarter_turn
 from ..task import COURSE_TSE_INITIAL
-from ..youbot import DT, end_effector_pose, end_effector_poses
+from ..youbot import DT, end_effector_pose
 
 __all__ = [
     "CsvFacts",
@@ -43,7 +44,6 @@ __all__ = [
 DEFAULT_CUBE_INITIAL = (1.0, 0.0, 0.0)
 DEFAULT_CUBE_GOAL = (0.0, -1.0, -math.pi / 2)
 PAGE_TSE_INITIAL = np.array(COURSE_TSE_INITIAL, dtype=float)
-_VERTICAL_AXIS = math.cos(math.radians(30.0))  # y_e this close to vertical: take the cube's yaw from x_e
 
 
 @dataclass
@@ -69,17 +69,6 @@ class CsvFacts:
         return None if self.release_line is None else self.release_line * DT
 
 
-def _yaw(T: NDArray[np.float64]) -> float:
-    """The cube's yaw implied by a grasp pose T_se (see the module docstring), in (-π, π]."""
-    axis = T[:3, 1] if abs(T[2, 1]) < _VERTICAL_AXIS else T[:3, 0]
-    return math.atan2(axis[1], axis[0])
-
-
-def _reduced(theta: float) -> float:
-    """θ modulo 90°, in (-45°, 45°]."""
-    return -((-theta + math.pi / 4) % (math.pi / 2) - math.pi / 4)
-
-
 def infer_csv(configs: npt.ArrayLike) -> CsvFacts:
     """Events and cube poses of an (N, 13) CSV (see the module docstring).
 
@@ -88,26 +77,17 @@ def infer_csv(configs: npt.ArrayLike) -> CsvFacts:
     (θ modulo 90°: the goal's −π/2 reads as 0)
     """
     C = np.asarray(configs, dtype=float)
-    g = C[:, 12]
-    idx = np.flatnonzero(np.diff(g) != 0) + 1
-    events = [(int(i), int(g[i])) for i in idx]
-    grasp = next((i for i, s in events if s == 1), None)
-    release = next((i for i, s in events if s == 0 and grasp is not None and i > grasp), None)
-    facts = CsvFacts(len(C), events, grasp, release, None, None, None, None, None)
-    if grasp is None:
+    found = infer_cube_poses(C)  # the one reading of a CSV's cube, shared with check --scene6
+    if found is None:
+        return CsvFacts(len(C), [tuple(e) for e in gripper_events(C)], None, None, None, None, None, None, None)
+    facts = CsvFacts(len(C), [tuple(e) for e in found.events], found.grasp, found.release, found.taken, None,
+                     float(found.T_se_grasp[2, 3]), None, None)
+    if found.T_sc_release is None:
         return facts
-    Tg = end_effector_pose(C[grasp])
-    start = (float(Tg[0, 3]), float(Tg[1, 3]), _reduced(_yaw(Tg)))
-    facts.cube_start = start
-    facts.grasp_height_m = float(Tg[2, 3])
-    if release is None:
-        return facts
-    T_ec = se3_inv(Tg) @ cube_pose(start)
-    Tr = end_effector_poses(C[release : release + 1])[0] @ T_ec
-    tilt = math.acos(max(-1.0, min(1.0, float(Tr[2, 2]))))
-    facts.cube_goal = (float(Tr[0, 3]), float(Tr[1, 3]), _reduced(math.atan2(Tr[1, 0], Tr[0, 0])))
+    Tr = found.T_sc_release
+    facts.cube_goal = found.put
     facts.release_height_m = float(Tr[2, 3])
-    facts.release_tilt_deg = math.degrees(tilt)
+    facts.release_tilt_deg = math.degrees(math.acos(max(-1.0, min(1.0, float(Tr[2, 2])))))
     return facts
 
 

@@ -3,8 +3,7 @@
 On every line the distance from every obstacle to the chassis box with its wheels, each arm capsule,
 the fingers and — between the gripper's close and its open — the carried cube is evaluated
 (``geometry.robot_obstacle_distances``, conservative by the capsules' sampling error).  The carried
-cube rides where it was grasped: its centre in {e} is read off the grasp line, centred between the
-fingers, as ``check`` does for the release.
+cube rides where it was grasped (``gripper.carried_cube``, as ``check`` carries it to the release).
 """
 
 from __future__ import annotations
@@ -14,8 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from ..lie import se3_inv
-from ..youbot import CUBE_SIZE, end_effector_poses
+from ..gripper import carried_cube, cube_in_gripper, grasp_and_release, gripper_events
+from ..youbot import cube_pose, end_effector_poses
 from .geometry import PART_NAMES, Obstacle, robot_obstacle_distances
 
 __all__ = ["ObstacleClearance", "obstacle_clearance"]
@@ -37,22 +36,13 @@ class ObstacleClearance:
 
 def _cube_centres(C: np.ndarray, cube_initial: npt.ArrayLike) -> np.ndarray:
     """Centre of the carried cube on each line (NaN where the gripper does not hold it)."""
-    g = C[:, 12]
     out = np.full((len(C), 3), np.nan)
-    closes = np.flatnonzero((g[1:] == 1.0) & (g[:-1] != 1.0)) + 1
-    if not len(closes):
+    close, release = grasp_and_release(gripper_events(C))
+    if close is None:
         return out
-    close = int(closes[0])
-    opens = np.flatnonzero(g[close + 1 :] == 0.0) + close + 1
-    release = int(opens[0]) if len(opens) else len(C)
-    x, y, theta = (float(v) for v in cube_initial)
+    release = len(C) if release is None else release
     T = end_effector_poses(C[close:release])
-    Tsc = np.eye(4)
-    Tsc[:2, :2] = [[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]]
-    Tsc[:3, 3] = (x, y, CUBE_SIZE / 2)
-    p_ec = (se3_inv(T[0]) @ Tsc)[:3, 3]
-    p_ec[1] = 0.0  # the closing fingers centre the cube along y_e
-    out[close:release] = T[:, :3, :3] @ p_ec + T[:, :3, 3]
+    out[close:release] = carried_cube(T, cube_in_gripper(T[0], cube_pose(cube_initial)))[:, :3, 3]
     return out
 
 
@@ -72,22 +62,3 @@ def obstacle_clearance(
     stack = np.stack([d[name] for name in PART_NAMES])
     part, line = np.unravel_index(int(np.argmin(stack)), stack.shape)
     return ObstacleClearance(float(stack[part, line]), int(line), PART_NAMES[int(part)])
-
-
-def obstacle_criterion(f, *, required: bool = True):
-    """The check criterion (``check.core``'s shape): the smallest robot-obstacle distance over every
-    line against ``[planner] clearance``; None for a task without obstacles."""
-    from ..check.core import Limit, judge
-
-    task = f.task
-    if not task.obstacles:
-        return None
-    oc = obstacle_clearance(task.obstacles, f.C, task.cube_initial)
-    limit = Limit(task.clearance, "mm", "every line keeps the chassis, wheels, arm, fingers and carried cube "
-                  "{limit} from every obstacle (planner.clearance; capsule sampling error subtracted)")
-    mm = 1000 * oc.distance
-    return judge("obstacle_clearance", mm, limit,
-                 f"the robot keeps {{figure}} mm from every obstacle (nearest: the {oc.part} at line {oc.line})",
-                 fmt=".1f", at_least=True, required=required,
-                 figures={"obstacle_clearance_mm": mm, "obstacle_clearance_line": oc.line,
-                          "obstacle_clearance_part": oc.part})

@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..trajectory_generator import MIN_MOTION_TIME, Segment, plan_segments
-from ..youbot import DT, end_effector_poses
+from ..youbot import DT, cube_pose, end_effector_poses
 from .planner import NoPathError, import_ompl
 from .transits import (
     GraspCandidate,
@@ -79,8 +79,6 @@ def _vertical_targets(seg: Segment, cand: GraspCandidate, k: int) -> NDArray[np.
 def plan_with_obstacles(task, plan):
     """The plan of ``task`` (which has obstacles) from its obstacle-free ``plan``; see the module
     docstring.  Raises ``NoPathError`` naming the segment that could not be planned."""
-    from ..planning import cube_pose
-
     import_ompl()  # a task with obstacles needs the plan extra, even when straight lines happen to be free
     k = task.k
     op: ObstaclePlan = plan_obstacle_transits(

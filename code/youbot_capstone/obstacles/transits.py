@@ -21,6 +21,7 @@ import numpy.typing as npt
 from numpy.typing import NDArray
 
 from ..collision import min_clearance
+from ..inverse_kinematics import planar_arm_ik
 from ..lie import rot_z, rotation_angle, se3_inv, so3_exp_many
 from ..youbot import ARM_BASE_X, CUBE_SIZE, DT, JointLimits, arm_plane, end_effector_poses
 from .geometry import DEFAULT_ITERATIONS, Obstacle, min_obstacle_distance
@@ -68,8 +69,6 @@ class ObstaclePlan:
 
 
 def _arm_ik(radius: float, height: float, pitch: float) -> NDArray[np.float64]:
-    from ..planning import planar_arm_ik
-
     th = planar_arm_ik(radius, height, pitch)
     if th is None:  # the nominal reach was chosen so that both heights are reachable
         raise NoPathError(f"the arm cannot reach {height:.3f} m at {radius:.3f} m")

@@ -32,9 +32,8 @@ import numpy as np
 import numpy.typing as npt
 from numpy.typing import NDArray
 
-from ..check import wrap_quarter_turn
 from ..csv_io import validate_configs
-from ..lie import rotation_angle
+from ..lie import rotation_angle, wrap_quarter_turn
 from ..youbot import CUBE_SIZE, DT, GRIPPER_MAX_OPENING, GRIPPER_MIN_OPENING
 from .landing import LANDING_TOLERANCE, MIN_FLIGHT, FlightRecorder, throw_verdict
 

@@ -36,8 +36,10 @@ import numpy as np
 import numpy.typing as npt
 from numpy.typing import NDArray
 
+from ..ballistics import GRAVITY, ballistic_landing
+from ..inverse_kinematics import planar_arm_ik
 from ..next_state import next_state_floats
-from ..youbot import ARM_BASE_X, CUBE_SIZE, DT, GRIPPER_LINES, F, end_effector_poses, jacobian
+from ..youbot import ARM_BASE_X, DT, GRIPPER_LINES, F, end_effector_poses, jacobian
 
 __all__ = [
     "WINDUP_POSTURE",
@@ -61,8 +63,6 @@ __all__ = [
     "lift_end_config",
     "planned_rates",
 ]
-
-GRAVITY = 9.81  # [m/s²] the replay's gravity, pointing down (-z)
 
 #: Arm posture (J1..J5) at the end of the wind-up: the arm leans back, nearly straight, so J2 swings
 #: {e} forward and up.  J3 = J4 = -0.3 stays 0.1 rad inside the default ≤ -0.2 limit; J2 = 1.1
@@ -387,8 +387,6 @@ def lift_end_config(T_standoff: npt.ArrayLike, radius: float, pitch: float) -> N
     Ry = np.array([[ca, 0.0, sa], [0.0, 1.0, 0.0], [-sa, 0.0, ca]])
     R5 = Ry @ Rz_m @ T[:3, :3]
     theta5 = math.atan2(R5[1, 0], R5[0, 0])
-    from ..planning import planar_arm_ik  # (planning imports the task module; keep this module light)
-
     arm = planar_arm_ik(radius, float(T[2, 3]), pitch)
     if arm is None:
         return None
@@ -429,21 +427,6 @@ def planned_rates(
 
 
 # --- ballistics --------------------------------------------------------------------------------
-
-
-def ballistic_landing(p: npt.ArrayLike, v: npt.ArrayLike, height: float = CUBE_SIZE / 2) -> NDArray[np.float64]:
-    """Where a point at ``p`` moving at ``v`` (world, z up) comes down to ``height`` under gravity.
-
-    ``z(t) = p_z + v_z t - g t²/2`` reaches ``height`` at the later root; returns (x, y) there.
-
-    Example Input: ``ballistic_landing([0, 0, 0.515], [1, 0, 0])``
-    Output: ``[0.3161, 0]`` (a 0.49 m fall takes 0.316 s)
-    """
-    p = np.asarray(p, dtype=float)
-    v = np.asarray(v, dtype=float)
-    drop = p[2] - height
-    t = (v[2] + math.sqrt(max(0.0, v[2] * v[2] + 2.0 * GRAVITY * drop))) / GRAVITY
-    return p[:2] + v[:2] * t
 
 
 def predicted_landing(configs: npt.ArrayLike, release: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
