@@ -18,11 +18,11 @@ from youbot_capstone.check import (
     RULES,
     SCENE6_LIMITS,
     Limit,
-    Result,
     check_csv,
     cube_poses_from_csv,
     thresholds_text,
 )
+from youbot_capstone.check import CriterionResult as Result
 from youbot_capstone.cli import CHECK_HELP, check_help, main
 from youbot_capstone.csv_io import csv_text, read_csv
 from youbot_capstone.simulation import simulate

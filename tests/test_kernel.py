@@ -7,8 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from youbot_capstone import commanded_speeds, feedback_control, next_state, simulate
+from youbot_capstone import commanded_speeds, simulate
 from youbot_capstone.check import check_csv
+from youbot_capstone.feedback_control import feedback_control
+from youbot_capstone.next_state import next_state
 from youbot_capstone.outputs import controller_name
 from youbot_capstone.planning import plan_task
 from youbot_capstone.simulation import control_constants, control_step_floats

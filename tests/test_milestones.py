@@ -3,7 +3,9 @@
 import numpy as np
 import pytest
 
-from youbot_capstone import commanded_speeds, end_effector_pose, feedback_control, next_state
+from youbot_capstone import commanded_speeds, end_effector_pose
+from youbot_capstone.feedback_control import feedback_control
+from youbot_capstone.next_state import next_state
 
 # Milestone 3 test inputs, from the course page.
 XD = np.array([[0, 0, 1, 0.5], [0, 1, 0, 0], [-1, 0, 0, 0.5], [0, 0, 0, 1]], dtype=float)

@@ -394,14 +394,15 @@ def test_video_without_multisampling_is_another_valid_video(tmp_path, configs):
         reader.close()
 
 
-def test_package_replay_is_the_function_even_after_the_submodule_is_imported():
-    """Regression: ``physics/replay.py`` shares the function's name; importing it must not shadow it."""
+def test_package_replay_is_the_module_and_its_replay_the_function():
+    """``physics.replay`` is the module ``physics/replay.py`` (no function shadows a module); the
+    function is ``physics.replay.replay``."""
     import importlib
 
     import youbot_capstone.physics as physics
     from youbot_capstone.physics.core import replay as core_replay
 
-    importlib.import_module("youbot_capstone.physics.replay")
-    from youbot_capstone.physics import replay as fn
+    module = importlib.import_module("youbot_capstone.physics.replay")
+    from youbot_capstone.physics.replay import replay as fn
 
-    assert fn is core_replay and physics.replay is core_replay and callable(fn)
+    assert fn is core_replay and physics.replay is module and module.replay is core_replay and callable(fn)

@@ -5,10 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from youbot_capstone import trajectory_generator
 from youbot_capstone.grasps import choose_symmetric, grasp_transforms
 from youbot_capstone.lie import rotation_angle, se3_inv
-from youbot_capstone.trajectory_generator import plan_segments, rows_to_transforms, segment_steps
+from youbot_capstone.trajectory_generator import plan_segments, rows_to_transforms, segment_steps, trajectory_generator
 from youbot_capstone.youbot import GRIPPER_LINES, cube_pose
 
 TSE0 = np.array([[0, 0, 1, 0], [0, 1, 0, 0], [-1, 0, 0, 0.5], [0, 0, 0, 1]], dtype=float)

@@ -17,51 +17,17 @@ import shlex
 import sys
 import textwrap
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
 from . import __version__
+from .commandline import EXIT_USAGE, UsageError, run_guarded
+from .commandline import OneLineParser as _Parser
+from .commandline import fail as _fail
 from .errors import UserError, folder_problem, is_dir, safe_text
 
-EXIT_OK, EXIT_WRONG, EXIT_USAGE = 0, 1, 2
+EXIT_OK, EXIT_WRONG = 0, 1
 MAX_JOBS = 256  # sweep worker processes: more than any machine here has cores, fewer than a fork bomb
-
-
-class UsageError(UserError):
-    """A user error the CLI reports as one line and exit status 2."""
-
-
-class _Parser(argparse.ArgumentParser):
-    """argparse whose usage errors are one line, ``error: <message>`` (no usage block), and exit 2.
-
-    The usage is one ``--help`` away; the contract everywhere here is one line on stderr.
-
-    ``add_arguments(parser)``, when given, adds the arguments the first time the parser parses:
-    a subcommand's module is then imported only when that subcommand runs.
-    """
-
-    def __init__(self, *args: Any, add_arguments: Callable[[argparse.ArgumentParser], None] | None = None,
-                 **kwargs: Any) -> None:
-        super().__init__(*args, **kwargs)
-        self._add_arguments = add_arguments
-
-    def parse_known_args(self, args: Any = None, namespace: Any = None) -> Any:  # type: ignore[override]
-        if self._add_arguments is not None:
-            add, self._add_arguments = self._add_arguments, None
-            add(self)
-        return super().parse_known_args(args, namespace)
-
-    def error(self, message: str) -> None:  # type: ignore[override]
-        prog = self.prog.removeprefix("youbot-capstone").strip()
-        _fail(f"{prog}: {message}" if prog else message)
-        raise SystemExit(EXIT_USAGE)
-
-
-def _fail(message: object, status: int = EXIT_USAGE) -> int:
-    """Print ``error: <message>`` as one line on stderr (user text made safe) and return ``status``."""
-    print(f"error: {safe_text(message)}", file=sys.stderr, flush=True)
-    return status
 
 
 # --- run ---------------------------------------------------------------------------------------
@@ -561,13 +527,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return EXIT_USAGE
     args.argv = argv[1:]
-    try:
-        return int(args.func(args))
-    except UserError as exc:  # the net under every command: any user error is one line
-        return _fail(str(exc), exc.exit_status)
-    except KeyboardInterrupt:
-        print("interrupted: no output file was left half-written", file=sys.stderr)
-        return 130
+    return run_guarded(args.func, args)
 
 
 if __name__ == "__main__":

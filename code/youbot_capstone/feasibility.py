@@ -14,14 +14,27 @@ Every refusal is a ``TaskError`` (or, for the planned length, ``PlanningError``)
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from collections.abc import Sequence
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
 
 from .collision import min_clearance
 from .errors import PlanningError, TaskError
-from .youbot import end_effector_pose
+from .youbot import JointLimits, end_effector_pose
 
-if TYPE_CHECKING:
-    from .task import Task
+
+class TaskFacts(Protocol):
+    """What ``check_feasible`` reads of a ``task.Task`` (which calls it while it is being made)."""
+
+    Tse_initial: NDArray[np.float64]
+    robot_initial: NDArray[np.float64]
+    joint_limits: JointLimits | None
+    obstacles: Sequence[Any]
+    clearance: float
+    cube_initial: NDArray[np.float64]
+    cube_goal: NDArray[np.float64]
 
 __all__ = ["check_feasible", "check_control_work", "check_replay_work", "MIN_E_HEIGHT",
            "MAX_CONTROL_STEPS", "MAX_REPLAY_STEPS", "MAX_LINES"]
@@ -39,7 +52,7 @@ MAX_CONTROL_STEPS = 1_000_000
 MAX_REPLAY_STEPS = 1_000_000
 
 
-def check_feasible(task: Task) -> None:
+def check_feasible(task: TaskFacts) -> None:
     """Refuse tasks that cannot be done, with the reason (``TaskError``)."""
     if task.Tse_initial[2, 3] < MIN_E_HEIGHT:
         raise TaskError(

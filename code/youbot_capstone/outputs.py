@@ -27,6 +27,7 @@ from .errors import safe_text
 from .feedback_control import gain_diagonal
 from .lie import rotation_angle
 from .manipulability import ACTIVE_BELOW, ELBOW_AREA, elbow_manipulability
+from .plot_data import COMPONENTS, PLOT_DPI, PLOT_NAME, PNG_NAME, PlotData, plot_data
 from .settling import SETTLE_TOLERANCE
 from .simulation import Result
 from .youbot import DT, end_effector_pose
@@ -44,18 +45,16 @@ __all__ = [
     "write_files",
     "CSV_NAME",
     "XERR_NAME",
+    "PLOT_NAME",
+    "PNG_NAME",
+    "PLOT_DPI",
+    "COMPONENTS",
 ]
 
 CSV_NAME = "youbot.csv"
 XERR_NAME = "Xerr.csv"
-PLOT_NAME = "Xerr.pdf"
-PNG_NAME = "Xerr.png"
 LOG_NAME = "log.txt"
 README_NAME = "README.txt"
-PLOT_DPI = 80  #: Xerr.png is 720 × 640 pixels
-
-COMPONENTS = ("ωx", "ωy", "ωz", "vx", "vy", "vz")
-
 
 def xerr_text(xerr: npt.ArrayLike) -> str:
     """X_err log: ωx, ωy, ωz, vx, vy, vz per CSV line (no header; 0.01 s apart)."""
@@ -110,28 +109,9 @@ def error_stats(result: Result) -> ErrorStats:
     )
 
 
-@dataclass(frozen=True)
-class PlotData:
-    """What the error plot shows, as plain values: ``plot.error_plot`` draws it.  Picklable, so that
-    ``run`` can hand it to the process that draws the plot (``plot_process``)."""
-
-    times: np.ndarray  #: [s], one per CSV line
-    xerr: np.ndarray  #: (N, 6) X_err
-    marks: tuple[tuple[float, str, str, str], ...]  #: vertical marks: (time [s], label, colour, line style)
-    title: str = ""
-
-
-def plot_data(result: Result, title: str = "") -> PlotData:
-    """The ``PlotData`` of a run: X_err against time, the end of segment 1 and the gripper events."""
-    plan = result.plan
-    marks = [(plan.line_ranges()[0][1] * DT, "end of segment 1", "0.35", ":")]
-    marks += [(line * DT, "gripper closes", "tab:green", "--") for line in plan.event_lines("close")]
-    marks += [(line * DT, "gripper opens", "tab:red", "--") for line in plan.event_lines("open")]
-    return PlotData(times=result.times, xerr=result.xerr, marks=tuple(marks), title=title)
-
-
 def __getattr__(name: str) -> Any:
-    """``outputs.error_plot`` and ``outputs.figure_bytes`` still work, importing matplotlib only then."""
+    """``outputs.error_plot``, ``outputs.figure_bytes`` and ``outputs.plot_files`` are ``plot``'s, importing
+    matplotlib only when asked for."""
     if name in ("error_plot", "figure_bytes", "plot_files"):
         from . import plot
 

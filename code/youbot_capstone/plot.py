@@ -20,7 +20,7 @@ from matplotlib.ticker import FixedLocator, FuncFormatter, NullFormatter
 
 from . import __version__
 from .errors import safe_text
-from .outputs import COMPONENTS, PLOT_DPI, PLOT_NAME, PNG_NAME, PlotData, plot_data
+from .plot_data import COMPONENTS, PLOT_DPI, PLOT_NAME, PNG_NAME, PlotData, plot_data
 from .settling import SETTLE_TOLERANCE
 from .simulation import Result
 
@@ -38,7 +38,7 @@ def plot_files(data: PlotData) -> dict[str, bytes]:
 def error_plot(data: PlotData | Result, title: str = "") -> Figure:
     """X_err against time: angular and linear components, segment 1's end and the gripper events.
 
-    ``data`` is a ``PlotData`` (``outputs.plot_data``), or a ``Result``, with ``title`` (a
+    ``data`` is a ``PlotData`` (``plot_data.plot_data``), or a ``Result``, with ``title`` (a
     ``PlotData`` carries its own).
     """
     if not isinstance(data, PlotData):

@@ -1,7 +1,7 @@
 """The kinematic verdict on a CSV, without physics: one small function per criterion, two rule sets.
 
 ``check_csv(task, configs, rules="project")`` runs the criteria of ``RULES[rules]`` on a CSV (N × 13)
-and returns a ``Verdict``: the list of their ``Result`` (name, figure, limit, unit, pass / fail /
+and returns a ``Verdict``: the list of their ``CriterionResult`` (name, figure, limit, unit, pass / fail /
 reported, a message written from the limit), ``ok``, ``problems`` and every named ``figures``.
 
 * ``"project"`` — this project's planning rules (README "What makes a CSV right"): the first line is
@@ -27,13 +27,24 @@ import numpy.typing as npt
 from ..task import Task
 from . import criteria as c
 from . import scene6 as s6
-from .core import FAIL, PASS, REPORTED, Criterion, Facts, Limit, Result, Verdict, generic_summary, wrap_quarter_turn
+from .core import (
+    FAIL,
+    PASS,
+    REPORTED,
+    Criterion,
+    CriterionResult,
+    Facts,
+    Limit,
+    Verdict,
+    generic_summary,
+    wrap_quarter_turn,
+)
 from .criteria import PROJECT_LIMITS, SCENE6_LIMITS
 from .scene6 import cube_poses_from_csv
 from .variants import obstacle_criterion, release_in_flight
 
 __all__ = [
-    "check_csv", "Verdict", "Result", "Limit", "RULES", "TOLERANCES", "PROJECT_LIMITS", "SCENE6_LIMITS",
+    "check_csv", "Verdict", "CriterionResult", "Limit", "RULES", "TOLERANCES", "PROJECT_LIMITS", "SCENE6_LIMITS",
     "thresholds_text", "cube_poses_from_csv", "wrap_quarter_turn", "PASS", "FAIL", "REPORTED",
 ]
 
@@ -84,7 +95,7 @@ def check_csv(task: Task, configs: npt.ArrayLike, rules: str = "project") -> Ver
     verdict = Verdict(figures={"lines": int(len(C))}, rules=rules, notes=list(NOTES.get(rules, [])),
                       summary_of=_project_summary if rules == "project" else _scene6_summary)
     if C.ndim != 2 or C.shape[1] != 13 or len(C) < 2:
-        verdict.results.append(Result("csv_values", FAIL, "the CSV needs at least 2 lines of 13 values"))
+        verdict.results.append(CriterionResult("csv_values", FAIL, "the CSV needs at least 2 lines of 13 values"))
         return verdict
     facts = Facts(task, C)
     if rules == "project" and getattr(task, "throw_target", None) is not None:

@@ -1,8 +1,8 @@
 """The pieces every rule set is made of: limits, one criterion's result, the verdict, the CSV's facts.
 
-A *criterion* is a function ``(Facts) -> Result | None``: it reads what it needs from ``Facts`` (the
+A *criterion* is a function ``(Facts) -> CriterionResult | None``: it reads what it needs from ``Facts`` (the
 CSV, the task, {e} on every line, the gripper events), compares one figure with one ``Limit`` and
-returns a ``Result`` whose message is written from that limit.  ``None`` means the criterion does not
+returns a ``CriterionResult`` whose message is written from that limit.  ``None`` means the criterion does not
 apply (it needs a close or an open the CSV does not have; the ``gripper_events`` criterion says so).
 A rule set is a list of criteria; the ``Verdict`` is the list of their results.
 """
@@ -24,7 +24,7 @@ from ..task import Task
 from ..youbot import DT, GRIPPER_LINES, cube_pose, end_effector_poses
 
 __all__ = [
-    "PASS", "FAIL", "REPORTED", "Limit", "Result", "Verdict", "Facts", "GripperEvent", "Criterion",
+    "PASS", "FAIL", "REPORTED", "Limit", "CriterionResult", "Verdict", "Facts", "GripperEvent", "Criterion",
     "judge", "report", "amount", "wrap_quarter_turn",
 ]
 
@@ -64,7 +64,7 @@ class Limit:
 
 
 @dataclass(frozen=True)
-class Result:
+class CriterionResult:
     """What one criterion found.
 
     ``verdict`` is ``"pass"``, ``"fail"`` or ``"reported"`` (a figure this rule set shows but does not
@@ -98,7 +98,7 @@ class Result:
 def judge(name: str, figure: float, limit: Limit | float, text: str, *, unit: str | None = None,
           fmt: str = ".1f", signed: bool = False, at_least: bool = False, strict: bool = False,
           required: bool = True, failing: bool | None = None,
-          figures: Mapping[str, Any] | None = None) -> Result:
+          figures: Mapping[str, Any] | None = None) -> CriterionResult:
     """A result that compares ``figure`` (already in the shown unit) with ``limit``.
 
     ``text`` is the sentence with ``{figure}`` for the figure; the comparison with the limit is
@@ -125,13 +125,13 @@ def judge(name: str, figure: float, limit: Limit | float, text: str, *, unit: st
     fig_text = format(figure, ("+" if signed else "") + fmt)
     msg = f"{text.format(figure=fig_text)} ({op} {lim})"
     verdict = (FAIL if bad else PASS) if required else REPORTED
-    return Result(name, verdict, msg, float(figure), shown, unit, dict(figures or {}))
+    return CriterionResult(name, verdict, msg, float(figure), shown, unit, dict(figures or {}))
 
 
 def report(name: str, message: str, *, figure: float | None = None, unit: str = "",
-           figures: Mapping[str, Any] | None = None, verdict: str = REPORTED) -> Result:
+           figures: Mapping[str, Any] | None = None, verdict: str = REPORTED) -> CriterionResult:
     """A result without a threshold: only reported, or a plain ``PASS``/``FAIL`` (``verdict``)."""
-    return Result(name, verdict, message, None if figure is None else float(figure), None, unit,
+    return CriterionResult(name, verdict, message, None if figure is None else float(figure), None, unit,
                   dict(figures or {}))
 
 
@@ -225,7 +225,7 @@ class Facts:
         return int(changed[0]) if len(changed) else len(g)
 
 
-Criterion = Callable[[Facts], "Result | None"]
+Criterion = Callable[[Facts], "CriterionResult | None"]
 
 
 # --- the verdict ---------------------------------------------------------------------------------
@@ -254,7 +254,7 @@ class Verdict:
     ``figures`` every named figure (the CSV's facts and each criterion's).
     """
 
-    results: list[Result] = field(default_factory=list)
+    results: list[CriterionResult] = field(default_factory=list)
     figures: dict[str, Any] = field(default_factory=dict)
     rules: str = "project"
     summary_of: Callable[[Verdict], str] | None = None
@@ -268,7 +268,7 @@ class Verdict:
     def problems(self) -> list[str]:
         return [r.message for r in self.results if r.failed]
 
-    def result(self, name: str) -> Result | None:
+    def result(self, name: str) -> CriterionResult | None:
         """The result of the criterion ``name`` (None if it did not apply)."""
         return next((r for r in self.results if r.name == name), None)
 

@@ -1,4 +1,4 @@
-"""The criteria: one small function each, ``(Facts) -> Result | None``.
+"""The criteria: one small function each, ``(Facts) -> CriterionResult | None``.
 
 Each compares one figure with one ``Limit`` (from ``PROJECT_LIMITS`` or ``SCENE6_LIMITS``, or the
 task's own speed and joint limits) and writes its message from that limit.  Criteria that only some
@@ -21,7 +21,7 @@ from ..youbot import (
     GRIPPER_LINES,
     GRIPPER_MAX_OPENING,
 )
-from .core import FAIL, PASS, Facts, Limit, Result, judge, report, wrap_quarter_turn
+from .core import FAIL, PASS, CriterionResult, Facts, Limit, judge, report, wrap_quarter_turn
 
 #: Both rule sets: a gripper change needs 63 lines (0.625 s) to finish (the course page).
 GRIPPER_HOLD = Limit(GRIPPER_LINES, "lines", "after a change the gripper keeps its new state for at least "
@@ -81,7 +81,7 @@ def to_mm(v: float) -> float:
 # --- every line ----------------------------------------------------------------------------------
 
 
-def csv_values(f: Facts) -> Result:
+def csv_values(f: Facts) -> CriterionResult:
     """13 finite numbers a line, the gripper 0 or 1 (a gate: nothing else is judged without it)."""
     C = f.C
     if not np.all(np.isin(C[:, 12], (0.0, 1.0))):
@@ -94,13 +94,13 @@ def csv_values(f: Facts) -> Result:
 csv_values.gate = True  # type: ignore[attr-defined]
 
 
-def first_line(f: Facts, *, required: bool = True) -> Result:
+def first_line(f: Facts, *, required: bool = True) -> CriterionResult:
     err = float(np.abs(f.C[0, :12] - f.task.robot_initial[:12]).max())
     return judge("first_line", err, _P["start"], "the first line is {figure} from robot.initial", fmt=".2e",
                  required=required, figures={"start_error": err})
 
 
-def odometry(f: Facts, *, required: bool = True) -> Result:
+def odometry(f: Facts, *, required: bool = True) -> CriterionResult:
     C = f.C
     q = odometry_many(C[:-1, 0:3], np.diff(C[:, 8:12], axis=0))
     err = float(np.abs(q - C[1:, 0:3]).max())
@@ -108,19 +108,19 @@ def odometry(f: Facts, *, required: bool = True) -> Result:
                  fmt=".2e", required=required, figures={"odometry_error": err})
 
 
-def joint_speed(f: Facts, *, required: bool = True) -> Result:
+def joint_speed(f: Facts, *, required: bool = True) -> CriterionResult:
     v, top = float(f.rates[:, 0:5].max()), f.task.max_joint_speed
     return judge("joint_speed", v, top, "an arm joint moves at up to {figure} rad/s", unit="rad/s", fmt=".3f",
                  failing=not v <= top + SPEED_SLACK, required=required, figures={"max_joint_speed": v})
 
 
-def wheel_speed(f: Facts, *, required: bool = True) -> Result:
+def wheel_speed(f: Facts, *, required: bool = True) -> CriterionResult:
     v, top = float(f.rates[:, 5:9].max()), f.task.max_wheel_speed
     return judge("wheel_speed", v, top, "a wheel turns at up to {figure} rad/s", unit="rad/s", fmt=".3f",
                  failing=not v <= top + SPEED_SLACK, required=required, figures={"max_wheel_speed": v})
 
 
-def joint_limits(f: Facts, *, required: bool = True) -> Result:
+def joint_limits(f: Facts, *, required: bool = True) -> CriterionResult:
     """Joints within the task's limits; reported against the youBot's default ones when they are off."""
     limits = f.task.joint_limits
     if limits is None and required:
@@ -135,7 +135,7 @@ def joint_limits(f: Facts, *, required: bool = True) -> Result:
                  figures={"joint_limit_excess_rad": excess})
 
 
-def self_collision(f: Facts, *, required: bool = True) -> Result:
+def self_collision(f: Facts, *, required: bool = True) -> CriterionResult:
     low = lowest_clearance(f.C[:, 3:8])  # min_clearance(...).min(), without every pair on every line
     where = ""
     if low < 0.0:
@@ -149,7 +149,7 @@ def self_collision(f: Facts, *, required: bool = True) -> Result:
 # --- the gripper ---------------------------------------------------------------------------------
 
 
-def gripper_events(f: Facts) -> Result:
+def gripper_events(f: Facts) -> CriterionResult:
     """Every change of the gripper; fails without a close, or without an open after it."""
     changes = ", ".join(f"{e.kind}s at line {e.line} ({e.time:.2f} s)" for e in f.events) or "none"
     start = "closed" if f.C[0, 12] == 1.0 else "open"
@@ -167,7 +167,7 @@ def gripper_events(f: Facts) -> Result:
     return report("gripper_events", text, verdict=PASS, figures=figures)
 
 
-def _hold(f: Facts, line: int | None, state: str, required: bool) -> Result | None:
+def _hold(f: Facts, line: int | None, state: str, required: bool) -> CriterionResult | None:
     if line is None:
         return None
     n = f.held_lines(line)
@@ -175,15 +175,15 @@ def _hold(f: Facts, line: int | None, state: str, required: bool) -> Result | No
                  f"line {line}", fmt=".0f", at_least=True, required=required)
 
 
-def held_closed(f: Facts, *, required: bool = True) -> Result | None:
+def held_closed(f: Facts, *, required: bool = True) -> CriterionResult | None:
     return _hold(f, f.close, "closed", required)
 
 
-def held_open(f: Facts, *, required: bool = True) -> Result | None:
+def held_open(f: Facts, *, required: bool = True) -> CriterionResult | None:
     return _hold(f, f.open, "open", required)
 
 
-def _still(f: Facts, line: int | None, what: str, name: str, key: str, required: bool) -> Result | None:
+def _still(f: Facts, line: int | None, what: str, name: str, key: str, required: bool) -> CriterionResult | None:
     if line is None:
         return None
     T = f.poses_of(line, min(len(f.C), line + GRIPPER_LINES))
@@ -192,15 +192,15 @@ def _still(f: Facts, line: int | None, what: str, name: str, key: str, required:
                  f"gripper {what}", required=required, figures={key: moved})
 
 
-def still_while_closing(f: Facts, *, required: bool = True) -> Result | None:
+def still_while_closing(f: Facts, *, required: bool = True) -> CriterionResult | None:
     return _still(f, f.close, "closes", "still_while_closing", "grasp_hold_mm", required)
 
 
-def still_while_opening(f: Facts, *, required: bool = True) -> Result | None:
+def still_while_opening(f: Facts, *, required: bool = True) -> CriterionResult | None:
     return _still(f, f.open, "opens", "still_while_opening", "release_hold_mm", required)
 
 
-def no_later_change(f: Facts) -> Result | None:
+def no_later_change(f: Facts) -> CriterionResult | None:
     if f.open is None:
         return None
     later = [e for e in f.events if e.line > f.open]
@@ -217,7 +217,7 @@ def _grasp_offset(f: Facts) -> np.ndarray:
     return f.pose(f.close)[:3, 3] - f.cube_start[:3, 3]
 
 
-def grasp_horizontal(f: Facts) -> Result | None:
+def grasp_horizontal(f: Facts) -> CriterionResult | None:
     if f.close is None:
         return None
     d = _grasp_offset(f)
@@ -226,7 +226,7 @@ def grasp_horizontal(f: Facts) -> Result | None:
                  figures={"grasp_horizontal_mm": v})
 
 
-def grasp_vertical(f: Facts) -> Result | None:
+def grasp_vertical(f: Facts) -> CriterionResult | None:
     if f.close is None:
         return None
     v = to_mm(_grasp_offset(f)[2] - f.task.grasp_height)
@@ -241,7 +241,7 @@ def closing_axis_off_faces(f: Facts) -> float:
     return math.degrees(math.acos(min(1.0, face_cos)))
 
 
-def grasp_axis(f: Facts, *, required: bool = True) -> Result | None:
+def grasp_axis(f: Facts, *, required: bool = True) -> CriterionResult | None:
     if f.close is None:
         return None
     v = closing_axis_off_faces(f)
@@ -249,7 +249,7 @@ def grasp_axis(f: Facts, *, required: bool = True) -> Result | None:
                  required=required, figures={"grasp_axis_deg": v})
 
 
-def grasp_pitch(f: Facts) -> Result | None:
+def grasp_pitch(f: Facts) -> CriterionResult | None:
     if f.close is None:
         return None
     ze = f.pose(f.close)[:3, 2]
@@ -264,7 +264,7 @@ def grasp_pitch(f: Facts) -> Result | None:
 _CORNERS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * CUBE_SIZE / 2
 
 
-def carry_above_floor(f: Facts, *, required: bool = True) -> Result | None:
+def carry_above_floor(f: Facts, *, required: bool = True) -> CriterionResult | None:
     if f.open is None:
         return None
     carried = f.carried
@@ -281,7 +281,7 @@ def _released(f: Facts) -> tuple[np.ndarray, np.ndarray]:
     return Tc, Tc[:3, 3] - f.cube_goal[:3, 3]
 
 
-def released_position(f: Facts, name: str, limit: Limit, required: bool) -> Result | None:
+def released_position(f: Facts, name: str, limit: Limit, required: bool) -> CriterionResult | None:
     if f.open is None:
         return None
     Tc, d = _released(f)
@@ -291,7 +291,7 @@ def released_position(f: Facts, name: str, limit: Limit, required: bool) -> Resu
                  figures={"release_position_mm": v, "rotation_at_release_deg": rot})
 
 
-def released_yaw(f: Facts, name: str, limit: Limit, required: bool) -> Result | None:
+def released_yaw(f: Facts, name: str, limit: Limit, required: bool) -> CriterionResult | None:
     if f.open is None:
         return None
     Tc, _ = _released(f)
@@ -300,15 +300,15 @@ def released_yaw(f: Facts, name: str, limit: Limit, required: bool) -> Result | 
                  figures={"release_yaw_deg": v})
 
 
-def release_position(f: Facts) -> Result | None:
+def release_position(f: Facts) -> CriterionResult | None:
     return released_position(f, "release_position", _P["release_position"], True)
 
 
-def release_yaw(f: Facts) -> Result | None:
+def release_yaw(f: Facts) -> CriterionResult | None:
     return released_yaw(f, "release_yaw", _P["release_yaw"], True)
 
 
-def release_height(f: Facts, *, required: bool = True) -> Result | None:
+def release_height(f: Facts, *, required: bool = True) -> CriterionResult | None:
     if f.open is None:
         return None
     v = to_mm(_released(f)[1][2])
@@ -316,7 +316,7 @@ def release_height(f: Facts, *, required: bool = True) -> Result | None:
                  signed=True, required=required, figures={"release_height_mm": v})
 
 
-def release_tilt(f: Facts, *, required: bool = True) -> Result | None:
+def release_tilt(f: Facts, *, required: bool = True) -> CriterionResult | None:
     if f.open is None:
         return None
     Tc, _ = _released(f)

@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 from ..gripper import infer_cube_poses
 from ..lie import se3_inv
 from ..youbot import CUBE_SIZE, FINGER_LENGTH
-from .core import Facts, Result, judge, report
+from .core import CriterionResult, Facts, judge, report
 from .criteria import SCENE6_LIMITS, closing_axis_off_faces, released_position, released_yaw, to_mm
 
 __all__ = ["between_fingers_y", "between_fingers_x", "finger_overlap", "grasp_pose", "put_down_position",
@@ -40,7 +40,7 @@ def _cube_in_e(f: Facts) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     return T_ec[:3, 3], h
 
 
-def between_fingers_y(f: Facts) -> Result | None:
+def between_fingers_y(f: Facts) -> CriterionResult | None:
     if f.close is None:
         return None
     p, h = _cube_in_e(f)
@@ -51,7 +51,7 @@ def between_fingers_y(f: Facts) -> Result | None:
                  figures={"grasp_offset_ye_mm": to_mm(p[1])})
 
 
-def between_fingers_x(f: Facts) -> Result | None:
+def between_fingers_x(f: Facts) -> CriterionResult | None:
     if f.close is None:
         return None
     p, h = _cube_in_e(f)
@@ -60,7 +60,7 @@ def between_fingers_x(f: Facts) -> Result | None:
                  figures={"grasp_offset_xe_mm": to_mm(p[0])})
 
 
-def finger_overlap(f: Facts) -> Result | None:
+def finger_overlap(f: Facts) -> CriterionResult | None:
     if f.close is None:
         return None
     p, h = _cube_in_e(f)
@@ -71,7 +71,7 @@ def finger_overlap(f: Facts) -> Result | None:
                  figures={"grasp_offset_ze_mm": to_mm(p[2]), "finger_overlap_mm": to_mm(overlap)})
 
 
-def grasp_pose(f: Facts) -> Result | None:
+def grasp_pose(f: Facts) -> CriterionResult | None:
     """Reported: {e} at the close against the cube's start (horizontal offset, height, approach, faces)."""
     if f.close is None:
         return None
@@ -89,15 +89,15 @@ def grasp_pose(f: Facts) -> Result | None:
                            "grasp_axis_deg": faces})
 
 
-def put_down_position(f: Facts) -> Result | None:
+def put_down_position(f: Facts) -> CriterionResult | None:
     return released_position(f, "put_down_position", _S["put_down_position"], True)
 
 
-def put_down_yaw(f: Facts) -> Result | None:
+def put_down_yaw(f: Facts) -> CriterionResult | None:
     return released_yaw(f, "put_down_yaw", _S["put_down_yaw"], True)
 
 
-def put_down_pose(f: Facts) -> Result | None:
+def put_down_pose(f: Facts) -> CriterionResult | None:
     """Reported: where the cube would be put (carried from the task's start), and what the CSV alone implies."""
     if f.open is None:
         return None

@@ -22,12 +22,12 @@ from ..ballistics import ballistic_landing
 from ..gripper import carried_cube
 from ..obstacles.clearance import obstacle_clearance
 from ..youbot import DT
-from .core import Facts, Limit, Result, judge
+from .core import CriterionResult, Facts, Limit, judge
 
 __all__ = ["THROW_LIMITS", "obstacle_criterion", "release_in_flight"]
 
 
-def obstacle_criterion(f: Facts, *, required: bool = True) -> Result | None:
+def obstacle_criterion(f: Facts, *, required: bool = True) -> CriterionResult | None:
     """The smallest robot-obstacle distance over every line against ``[planner] clearance``; None for a
     task without obstacles."""
     task = f.task
@@ -51,7 +51,7 @@ THROW_LIMITS = {
 }
 
 
-def release_in_flight(f: Facts) -> Result | None:
+def release_in_flight(f: Facts) -> CriterionResult | None:
     """The ballistic landing of the carried cube let go at the open, against the throw's target."""
     target = getattr(f.task, "throw_target", None)
     if f.open is None or target is None or f.open < 1:
@@ -69,7 +69,7 @@ def release_in_flight(f: Facts) -> Result | None:
                    f"released at {speed:.2f} m/s; ballistic landing ({xy[0]:.3f}, {xy[1]:.3f}) is "
                    "{figure} mm from the target", failing=None, figures=figures)
     if slow:
-        return Result(result.name, "fail", result.message + f"; slower than "
+        return CriterionResult(result.name, "fail", result.message + f"; slower than "
                       f"{THROW_LIMITS['release_speed'].value:g} m/s: a drop, not a throw",
                       result.figure, result.limit, result.unit, result.figures)
     return result

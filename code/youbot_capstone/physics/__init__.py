@@ -10,7 +10,8 @@ physics did: where the cube ended, whether it was lifted and held without slippi
 * ``margins``        — ``replay_margins(task, configs, engine=...) -> Margins``: how far a CSV is from failing
 * ``agreement``      — ``replay_figures``: one CSV in one engine or both, compared (``sweep --engine both``)
 * ``scene``          — the MJCF model, built from ``youbot.py``'s constants (``build_mjcf``, ``PhysicsParameters``)
-* ``replay``         — the public names (``replay``, ``read_csv``, ``CsvError``, ``ReplayResult``)
+* ``replay``         — the public names (``replay.replay`` the function, ``read_csv``, ``CsvError``,
+  ``ReplayResult``); ``physics.replay`` is this module, never the function
 * ``video``          — ``render_video(task, configs, path)``: an MP4 of the same replay (MuJoCo)
 * ``cli``            — ``add_replay_arguments`` / ``run_replay`` for ``youbot-capstone replay``
 
@@ -20,20 +21,16 @@ package is loaded when a replay or a video is made (``pip install -e ".[sim]"`` 
 Example::
 
     from youbot_capstone.task import load_task
-    from youbot_capstone.physics import read_csv, replay
+    from youbot_capstone.physics.replay import read_csv, replay
     result = replay(load_task("results/best"), read_csv("results/best/youbot.csv"))
     print(result.success, result.position_error_m)
 """
 
+from . import replay
 from .core import ENGINES, Backend, Observation, ReplayResult
-from .core import replay as _replay_function
 from .replay import CsvError, read_csv
 from .scene import MissingSimDependency, PhysicsParameters, build_mjcf
 from .video import render_video
-
-# Importing the submodule ``physics.replay`` (above) binds that name to the module; bind it to the
-# function once the submodule is loaded, so ``from youbot_capstone.physics import replay`` is the function.
-replay = _replay_function
 
 __all__ = [
     "Backend",

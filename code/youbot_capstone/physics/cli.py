@@ -19,6 +19,7 @@ import os
 import sys
 from pathlib import Path
 
+from ..commandline import OneLineParser, run_guarded
 from ..errors import folder_problem, is_dir, safe_text
 from ..feasibility import check_replay_work
 from ..task import TaskError, load_task, task_path
@@ -194,10 +195,15 @@ def run_replay(args: argparse.Namespace) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     """A stand-alone entry point (``python -m youbot_capstone.physics.cli TASK ...``): exactly
-    ``youbot-capstone replay TASK ...``, one-line usage errors included."""
-    from ..cli import main as cli_main
-
-    return cli_main(["replay", *(sys.argv[1:] if argv is None else argv)])
+    ``youbot-capstone replay TASK ...``'s options, one-line usage errors and exit statuses."""
+    parser = OneLineParser(prog="youbot-capstone replay", add_arguments=add_replay_arguments,
+                           description="Replay a CSV in the physics stand-in for CoppeliaSim Scene 6 "
+                           "(the same as youbot-capstone replay; its --help says more).")
+    try:
+        args = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    return run_guarded(run_replay, args)
 
 
 if __name__ == "__main__":

@@ -20,7 +20,7 @@ bug.  ``grade`` warns when ``Margins.smallest_shift_m`` is below 5 mm.
 Example::
 
     from youbot_capstone import load_task
-    from youbot_capstone.physics import read_csv
+    from youbot_capstone.physics.replay import read_csv
     from youbot_capstone.physics.margins import replay_margins
     m = replay_margins(load_task("results/best"), read_csv("results/best/youbot.csv"), engine="bullet")
     print("\\n".join(m.table()), m.smallest_shift_m)

@@ -9,10 +9,10 @@ import numpy as np
 
 from ..youbot import DT
 from .swing import (
-    HOLD,
     RELEASE_AFTER,
     SWING_CHASSIS_SPEED,
     SWING_JOINT_RATES,
+    WINDUP_HOLD,
     WINDUP_POSTURE,
     to_swing_frame,
 )
@@ -45,7 +45,7 @@ def throw_lines(result: Any) -> list[str]:
         "(README.md, \"Throw\"):",
         f"  wind-up {P.windup_lines * DT:.2f} s: the chassis turns {turn:+.1f}° and drives {drive:.2f} m to "
         f"(φ, x, y) = ({P.swing_start[0]:.3f}, {P.swing_start[1]:.3f}, {P.swing_start[2]:.3f}), the arm leans back "
-        f"to J2, J3, J4 = {posture}; then {HOLD:g} s still",
+        f"to J2, J3, J4 = {posture}; then {WINDUP_HOLD:g} s still",
         f"  swing: speed parameter s = {P.speed:.4f} — J2 forward at {j2:.2f} rad/s and the chassis forward at "
         f"{SWING_CHASSIS_SPEED * P.speed:.2f} m/s at the cruise; the gripper column goes to 0 at line {release} "
         f"({RELEASE_AFTER:g} s into the cruise), then both slow to a stop",

@@ -14,6 +14,8 @@ from typing import Any
 
 import numpy as np
 
+from ..envelope import random_task_dict
+
 __all__ = ["TARGET_RADIUS", "random_throw_task_dict", "replay_throw", "throw_summary"]
 
 TARGET_RADIUS = 2.5  # [m] targets anywhere within this distance of the cube's start
@@ -21,8 +23,6 @@ TARGET_RADIUS = 2.5  # [m] targets anywhere within this distance of the cube's s
 
 def random_throw_task_dict(seed: int, index: int) -> dict[str, Any]:
     """Task ``index`` of the throw sweep with ``seed``, as the dict of a task file."""
-    from ..sweep import random_task_dict
-
     data = random_task_dict(seed, index)
     cube = data["cube"]
     del cube["goal"]

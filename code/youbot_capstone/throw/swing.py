@@ -5,7 +5,7 @@ throws it at ``[throw] target``.  The throw phase is planned in *configuration s
 
 1. **wind-up**: a quintic move from the lift's end to the wind-up configuration — the chassis
    turned toward the target (and driven along the line to it when the target is nearer or farther
-   than the swing reaches), the arm leaning back (``WINDUP_POSTURE``) — then ``HOLD`` s of stillness;
+   than the swing reaches), the arm leaning back (``WINDUP_POSTURE``) — then ``WINDUP_HOLD`` s of stillness;
 2. **swing**: J2 swings the arm forward while the chassis drives forward along its x axis, both with
    the speed profile ``swing_profile`` (sin² ramp-up, cruise, cos² ramp-down) scaled by ONE speed
    parameter ``s``;
@@ -78,7 +78,7 @@ RAMP_UP = 0.3  # [s] sin² ramp from rest to the cruise speed
 CRUISE = 0.2  # [s] constant speed
 RELEASE_AFTER = 0.1  # [s] into the cruise, the gripper column goes to 0 (mid-cruise: {e} not accelerating)
 RAMP_DOWN = 0.3  # [s] cos² ramp back to rest
-HOLD = 0.3  # [s] still at the wind-up before the swing (the cube settles in the fingers)
+WINDUP_HOLD = 0.3  # [s] still at the wind-up before the swing (the cube settles in the fingers)
 STOP_LINES = GRIPPER_LINES  # lines still after the swing: the gripper finishes opening
 #: Wind-up speeds: peak chassis speed [m/s], chassis turn rate [rad/s], arm joint rate [rad/s] of
 #: the quintic move, and its shortest duration [s].  Slow, because the cube creeps in the fingers
@@ -343,7 +343,7 @@ def plan_throw_configs(
     pose0 = np.asarray(swing_start, dtype=float)
     n_w = windup_lines(lift_end, pose0)
     wind = windup_configs(lift_end, pose0, n_w)
-    hold = [wind[-1]] * round(HOLD / DT)
+    hold = [wind[-1]] * round(WINDUP_HOLD / DT)
     swing = swing_configs(wind[-1], float(speed))
     stop = [swing[-1]] * STOP_LINES
     lines = wind + hold + swing + stop
