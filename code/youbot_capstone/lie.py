@@ -29,6 +29,7 @@ __all__ = [
     "se3_inv",
     "adjoint",
     "rotation_angle",
+    "rotation_angles",
     "rot_z",
     "so3_exp_many",
     "so3_log_many",
@@ -129,6 +130,23 @@ def rotation_angle(R: npt.ArrayLike) -> float:
     return math.atan2(s, c)
 
 
+def rotation_angles(R: npt.ArrayLike) -> NDArray[np.float64]:
+    """Vectorised ``rotation_angle``: (N, 3, 3) rotations -> (N,) angles in [0, π], the same atan2 form.
+
+    Example Input: ``rotation_angles([np.eye(3), rot_z(3.0)])``
+    Output: ``[0, 3]``
+    """
+    return _angles(np.asarray(R, dtype=float).reshape(-1, 3, 3))[0]
+
+
+def _angles(R: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+    """(θ, the skew part's axis 2 sin θ ω̂, sin θ, cos θ) of (N, 3, 3) rotations."""
+    a = np.stack((R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]), axis=1)
+    s = 0.5 * np.sqrt(np.einsum("ij,ij->i", a, a))
+    c = np.clip(0.5 * (np.trace(R, axis1=1, axis2=2) - 1.0), -1.0, 1.0)
+    return np.arctan2(s, c), a, s, c
+
+
 def _se3_log_floats(
     r00: float, r01: float, r02: float, px: float,
     r10: float, r11: float, r12: float, py: float,
@@ -202,10 +220,7 @@ def se3_log(T: npt.ArrayLike) -> NDArray[np.float64]:
 def so3_log_many(R: npt.ArrayLike) -> NDArray[np.float64]:
     """Vectorised ``so3_log``: (N, 3, 3) rotations -> (N, 3) exponential coordinates, same branches."""
     R = np.asarray(R, dtype=float).reshape(-1, 3, 3)
-    a = np.stack((R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]), axis=1)
-    s = 0.5 * np.sqrt(np.einsum("ij,ij->i", a, a))
-    c = np.clip(0.5 * (np.trace(R, axis1=1, axis2=2) - 1.0), -1.0, 1.0)
-    theta = np.arctan2(s, c)
+    theta, a, s, c = _angles(R)
     f = np.where(theta < _SMALL_ANGLE, 0.5 + theta * theta / 12.0, 0.5 * theta / np.where(s > 0, s, 1.0))
     out = f[:, None] * a
     big = c < 0.0

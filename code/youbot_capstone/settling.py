@@ -2,9 +2,9 @@
 
 The linearised error dynamics of Eq. 13.37 when the commanded twist is achieved are, per axis,
 ``ė = -kp e - ki ∫e``: the state (e, ∫e) evolves by the transition matrix ``Φ = exp(A Δt)`` of
-``A = [[-kp, -ki], [1, 0]]``.  ``expm_2x2`` is that matrix exponential (scaling and squaring, the
-package's one); ``error_response`` samples |e(t)|/|e(0)|; ``settle_time`` is the segment-1 duration
-the planner asks for.
+``A = [[-kp, -ki], [1, 0]]``.  ``error_transition`` is that matrix exponential (scaling and squaring:
+the package's one, also for all six axes at once); ``error_response`` samples |e(t)|/|e(0)|;
+``settle_time`` is the segment-1 duration the planner asks for.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 
 from .feedback_control import gain_diagonal
 
-__all__ = ["SETTLE_TOLERANCE", "SETTLE_FACTOR", "MAX_SETTLE", "expm_2x2", "gain_modes", "error_response",
+__all__ = ["SETTLE_TOLERANCE", "SETTLE_FACTOR", "MAX_SETTLE", "error_transition", "gain_modes", "error_response",
            "settle_time"]
 
 #: |X_err| below this counts as settled (the course's "very little error") when sizing segment 1.
@@ -47,17 +47,23 @@ def gain_modes(Kp: NDArray[np.float64], Ki: NDArray[np.float64]) -> list[tuple[f
     return [(float(a), float(b)) for a in (lam.min(), lam.max()) for b in (mu.min(), mu.max())]
 
 
-def expm_2x2(M: NDArray[np.float64]) -> NDArray[np.float64]:
-    """exp(M) of a 2×2 matrix by scaling and squaring: exact (to rounding) for any ‖M‖.
+def error_transition(M: NDArray[np.float64]) -> NDArray[np.float64]:
+    """exp(M) of a square matrix by scaling and squaring: exact (to rounding) for any ‖M‖.
 
-    M is halved until ‖M‖ ≤ 1/2 (where 18 Taylor terms are exact to 1e-20), the series summed, then
-    squared back.  A plain Taylor series of a large M (a fast mode over 0.01 s: kp = 5000 gives
-    ‖M‖ = 50) has not converged after 30 terms and overflows when powered.
+    The transition matrix of the linear error dynamics over one step, for one axis (2×2) or all six
+    at once (12×12, ``obstacles.transits.error_offsets``).  M is halved until its ∞-norm is ≤ 1/2
+    (where 18 Taylor terms are exact to 1e-20), the series summed, then squared back.  A plain Taylor
+    series of a large M (a fast mode over 0.01 s: kp = 5000 gives ‖M‖ = 50) has not converged after
+    30 terms and overflows when powered.
+
+    Example Input: ``error_transition(np.array([[-1.0, 0.0], [1.0, 0.0]]) * 0.01)``
+    Output: ``[[0.99005, 0], [0.00995, 1]]`` (e decays by e^-0.01, its integral grows by the rest)
     """
     norm = float(np.abs(M).sum(axis=1).max())
     squarings = max(0, math.ceil(math.log2(norm / 0.5))) if norm > 0.5 else 0
     A = M / 2.0**squarings
-    Phi, term = np.eye(2), np.eye(2)
+    I = np.eye(len(M))
+    Phi, term = I, I
     for n in range(1, 18):
         term = term @ A / n
         Phi = Phi + term
@@ -77,7 +83,7 @@ def error_response(kp: float, ki: float, t_end: float = MAX_SETTLE, h: float = 0
     (Φ by scaling and squaring).
     """
     step = h / k
-    Phi = expm_2x2(np.array([[-kp, -ki], [1.0, 0.0]]) * step)
+    Phi = error_transition(np.array([[-kp, -ki], [1.0, 0.0]]) * step)
     # Powers Φ^0..Φ^(k-1) within a line, then one Φ^k jump a line: a loop over lines, not steps.
     within = np.empty((k, 2, 2))
     within[0] = np.eye(2)

@@ -26,8 +26,6 @@ from .feasibility import MAX_LINES, check_feasible
 from .feedback_control import SV_TOLERANCE
 from .inverse_kinematics import IKError, configuration_for_pose
 from .obstacles.geometry import (
-    DEFAULT_CLEARANCE,
-    DEFAULT_ITERATIONS,
     PLANNER_KEYS,
     Obstacle,
     parse_obstacles,
@@ -113,45 +111,52 @@ TASK_KEYS: dict[str, dict[str, Any]] = {
 TASK_ARRAYS = ("obstacles",)
 
 
+_TRAJECTORY, _CONTROLLER, _LIMITS = TASK_KEYS["trajectory"], TASK_KEYS["controller"], TASK_KEYS["limits"]
+
+
 @dataclass(frozen=True)
 class Task:
-    """A validated task: everything ``simulate`` needs.  Build it with ``load_task``/``parse_task``."""
+    """A validated task: everything ``simulate`` needs.  Build it with ``load_task``/``parse_task``.
+
+    Each field's default is ``TASK_KEYS``'s (the task file's), so the two cannot disagree.
+    """
 
     cube_initial: NDArray[np.float64]  #: (x, y, θ) [m, m, rad]
     cube_goal: NDArray[np.float64]  #: (x, y, θ)
     robot_initial: NDArray[np.float64]  #: 13-vector (φ, x, y, J1..J5, W1..W4, gripper)
     Tse_initial: NDArray[np.float64]  #: (4, 4) first reference pose
-    k: int = 1
-    max_linear_speed: float = MAX_LINEAR_SPEED
-    max_angular_speed: float = MAX_ANGULAR_SPEED
-    method: str = "cartesian"
-    time_scaling: int = 5
-    gripper_lines: int = GRIPPER_LINES
-    standoff_height: float = 0.10
-    grasp_pitch: float = math.radians(165.0)
-    grasp_height: float = 0.0
-    symmetric_grasps: bool = True
+    k: int = _TRAJECTORY["k"]
+    max_linear_speed: float = _TRAJECTORY["max_linear_speed"]
+    max_angular_speed: float = _TRAJECTORY["max_angular_speed"]
+    method: str = _TRAJECTORY["method"]
+    time_scaling: int = _TRAJECTORY["time_scaling"]
+    gripper_lines: int = _TRAJECTORY["gripper_lines"]
+    standoff_height: float = _TRAJECTORY["standoff_height"]
+    grasp_pitch: float = _TRAJECTORY["grasp_pitch"]
+    grasp_height: float = _TRAJECTORY["grasp_height"]
+    symmetric_grasps: bool = _TRAJECTORY["symmetric_grasps"]
     settle: float | None = None  #: None = automatic; else minimum segment-1 duration [s]
-    Kp: NDArray[np.float64] = field(default_factory=lambda: 1.5 * np.eye(6))
-    Ki: NDArray[np.float64] = field(default_factory=lambda: np.zeros((6, 6)))
-    feedforward: bool = True  #: False drops the [Ad_{X⁻¹X_d}] V_d term (P-only / PI-only control)
-    sv_tolerance: float = SV_TOLERANCE
-    wheel_weight: float = 1.0
-    joint_weight: float = 100.0
-    posture_gain: float = 3.0
-    base_still: bool = False
-    singularity_gain: float = 0.0  #: 1/s, null-space push away from the straight elbow (0: off)
+    Kp: NDArray[np.float64] = field(default_factory=lambda: _CONTROLLER["Kp"] * np.eye(6))
+    Ki: NDArray[np.float64] = field(default_factory=lambda: _CONTROLLER["Ki"] * np.eye(6))
+    feedforward: bool = _CONTROLLER["feedforward"]  #: False drops the [Ad_{X⁻¹X_d}] V_d term (P-only / PI-only control)
+    sv_tolerance: float = _CONTROLLER["sv_tolerance"]
+    wheel_weight: float = _CONTROLLER["wheel_weight"]
+    joint_weight: float = _CONTROLLER["joint_weight"]
+    posture_gain: float = _CONTROLLER["posture_gain"]
+    base_still: bool = _CONTROLLER["base_still"]
+    #: 1/s, null-space push away from the straight elbow (0: off)
+    singularity_gain: float = _CONTROLLER["singularity_gain"]
     #: where each step evaluates J_e: "midpoint" (θ + ½ θ̇_prev Δt: second order in Δt) or "start"
     #: (J_e(θ) of the step's start: the course's first-order Euler step)
-    jacobian_at: str = "midpoint"
+    jacobian_at: str = _CONTROLLER["jacobian_at"]
     joint_limits: JointLimits | None = DEFAULT_JOINT_LIMITS
-    max_wheel_speed: float = MAX_WHEEL_SPEED
-    max_joint_speed: float = MAX_JOINT_SPEED
+    max_wheel_speed: float = _LIMITS["max_wheel_speed"]
+    max_joint_speed: float = _LIMITS["max_joint_speed"]
     obstacles: tuple[Obstacle, ...] = ()  #: boxes and cylinders on the floor (``[[obstacles]]``)
-    clearance: float = DEFAULT_CLEARANCE  #: [m] kept between every obstacle and the robot and carried cube
-    planner_seed: int = 0  #: OMPL's random seed (``[planner] seed``): the same task, the same CSV
-    planner_iterations: int = DEFAULT_ITERATIONS  #: RRT-Connect iterations before "no path"
-    description: str = ""
+    clearance: float = PLANNER_KEYS["clearance"]  #: [m] kept between every obstacle and the robot and carried cube
+    planner_seed: int = PLANNER_KEYS["seed"]  #: OMPL's random seed (``[planner] seed``): the same task, the same CSV
+    planner_iterations: int = PLANNER_KEYS["iterations"]  #: RRT-Connect iterations before "no path"
+    description: str = TASK_KEYS[""]["description"]
     source: str = "<defaults>"  #: where the task came from (a path, or "<defaults>")
     text: str = ""  #: the task file's text, for the log
     #: (x, y) [m] a throw task's target (``[throw] target``): the cube is thrown there instead of placed

@@ -25,7 +25,6 @@ caller's choice (``youbot_capstone.planning``).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -34,7 +33,7 @@ import numpy.typing as npt
 from numpy.typing import NDArray
 
 from .lie import rotation_angle, se3_exp, se3_inv, se3_log, so3_exp_many, so3_log
-from .youbot import DT, GRIPPER_LINES
+from .youbot import GRIPPER_LINES, lines_for
 
 __all__ = [
     "Segment",
@@ -163,7 +162,7 @@ def segment_steps(
         dist = float(np.linalg.norm(T1[:3, 3] - T0[:3, 3]))
     t = _PEAK[time_scaling] * max(dist / max_linear_speed, theta / max_angular_speed)
     # round to 1e-9 first so that e.g. 0.75 s is 75 steps, not 76
-    steps = math.ceil(round(max(t, min_time) / DT, 9))
+    steps = lines_for(max(t, min_time))
     return max(steps, 1)
 
 
@@ -214,7 +213,7 @@ def plan_segments(
                 A, B, max_linear_speed, max_angular_speed, method=method, time_scaling=time_scaling
             )
         if durations is not None and durations[i] is not None:
-            steps = max(steps if hold else 1, math.ceil(round(durations[i] / DT, 9)))
+            steps = max(steps if hold else 1, lines_for(durations[i]))
         segments.append(Segment(
             kind=kind, name=SEGMENT_NAMES[i], start=A, end=B, gripper=grip, steps=steps, event=_EVENTS.get(kind),
             base_still=base_still and kind in _VERTICAL, method="hold" if hold else method,

@@ -106,6 +106,16 @@ def cube_pose(xytheta: npt.ArrayLike) -> NDArray[np.float64]:
     return T
 
 
+def lines_for(seconds: float) -> int:
+    """CSV lines (of ``DT`` = 0.01 s) that cover ``seconds``: rounded up, after rounding away the last
+    bits of the division (0.3 / 0.01 is 29.999999999999996: 30 lines, not 31).
+
+    Example Input: ``lines_for(0.3)``, ``lines_for(0.301)``
+    Output: ``30``, ``31``
+    """
+    return math.ceil(round(seconds / DT, 9))
+
+
 class JointLimits(NamedTuple):
     """Lower and upper limits [rad] for J1..J5 (shape (5,) each)."""
 

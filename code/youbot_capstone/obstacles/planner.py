@@ -32,15 +32,16 @@ from numpy.typing import NDArray
 
 from ..collision import min_clearance
 from ..errors import EXIT_FAILED, PlanningError, UserError
+from ..lie import rotation_angles
+from ..trajectory_generator import _time_scaling
 from ..youbot import (
     ARM_BASE_X,
     CHASSIS_HEIGHT,
-    DT,
+    H0,
     J2_OFFSET_X,
     L2,
     L3,
     L4,
-    F,
     end_effector_poses,
 )
 from .geometry import (
@@ -415,7 +416,7 @@ def _wheel_rates(configs: NDArray[np.float64]) -> NDArray[np.float64]:
     phi = 0.5 * (configs[:-1, 0] + configs[1:, 0])
     c, s = np.cos(phi), np.sin(phi)
     body = np.stack((d[:, 0], c * d[:, 1] + s * d[:, 2], -s * d[:, 1] + c * d[:, 2]), axis=1)
-    return body @ np.linalg.pinv(F).T
+    return body @ H0.T  # H(0) = F⁺
 
 
 def path_costs(
@@ -427,7 +428,7 @@ def path_costs(
     joint angle changes / ``SPEED_SHARE`` of their limits."""
     dp = np.linalg.norm(np.diff(poses[:, :3, 3], axis=0), axis=1)
     rel = np.einsum("nji,njk->nik", poses[:-1, :3, :3], poses[1:, :3, :3])
-    dtheta = np.arccos(np.clip((np.trace(rel, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0))
+    dtheta = rotation_angles(rel)
     wheels = np.abs(_wheel_rates(configs)).max(axis=1)
     joints = np.abs(np.diff(configs[:, 3:8], axis=0)).max(axis=1)
     return np.maximum.reduce([
@@ -445,8 +446,6 @@ def time_parametrise(configs: NDArray[np.float64], costs: NDArray[np.float64], n
     (peak = max ṡ: quintic 1.875, cubic 1.5) reaches the limits exactly at the fastest instant.
     Linear between the dense samples.
     """
-    from ..trajectory_generator import _time_scaling
-
     cum = np.concatenate(([0.0], np.cumsum(costs)))
     if cum[-1] <= 0.0:
         return np.repeat(configs[-1:], n, axis=0)
@@ -454,8 +453,3 @@ def time_parametrise(configs: NDArray[np.float64], costs: NDArray[np.float64], n
     out = np.stack([np.interp(s, cum, configs[:, j]) for j in range(configs.shape[1])], axis=1)
     out[-1] = configs[-1]
     return out
-
-
-def steps_for(seconds: float, k: int) -> int:
-    """Reference steps (of 0.01/k s) covering ``seconds``, at least one 0.01 s line."""
-    return max(1, math.ceil(round(seconds / DT, 9))) * k

@@ -23,7 +23,8 @@ from numpy.typing import NDArray
 from ..collision import min_clearance
 from ..inverse_kinematics import planar_arm_ik
 from ..lie import rot_z, rotation_angle, se3_inv, so3_exp_many
-from ..youbot import ARM_BASE_X, CUBE_SIZE, DT, JointLimits, arm_plane, end_effector_poses
+from ..settling import error_transition
+from ..youbot import ARM_BASE_X, CUBE_SIZE, JointLimits, arm_plane, end_effector_poses, lines_for
 from .geometry import DEFAULT_ITERATIONS, Obstacle, min_obstacle_distance
 from .planner import (
     PLANNING_MARGIN,
@@ -214,7 +215,7 @@ def transit_reference(
         max_wheel_speed=max_wheel_speed, max_joint_speed=max_joint_speed,
     )
     need = peak * float(costs.sum())
-    lines = max(1, math.ceil(round(max(need, min_time) / DT, 9)))
+    lines = max(1, lines_for(max(need, min_time)))
     configs = time_parametrise(path.configs, costs, lines * k, time_scaling)
     return lines, configs, end_effector_poses(configs)
 
@@ -222,7 +223,7 @@ def transit_reference(
 def error_offsets(e0: npt.ArrayLike, Kp: NDArray[np.float64], Ki: NDArray[np.float64], n: int,
                   dt: float) -> NDArray[np.float64]:
     """e(t_i), i = 1..n: the initial error as the feedback removes it, ``ė = -Kp e - Ki ∫e``, exactly
-    stepped (12-state transition matrix); the last value is pulled linearly to zero.
+    stepped (the 12-state transition matrix ``settling.error_transition``); the last value is pulled linearly to zero.
 
     Segment 1's reference is the planned path offset by this error: with the feedforward of Eq. 13.37
     the commanded twist is then exactly the planned path's twist (the error term and the offset's rate
@@ -231,11 +232,7 @@ def error_offsets(e0: npt.ArrayLike, Kp: NDArray[np.float64], Ki: NDArray[np.flo
     A = np.zeros((12, 12))
     A[:6, :6], A[:6, 6:] = -np.asarray(Kp), -np.asarray(Ki)
     A[6:, :6] = np.eye(6)
-    Ah = A * dt
-    Phi, term = np.eye(12), np.eye(12)
-    for m in range(1, 30):
-        term = term @ Ah / m
-        Phi = Phi + term
+    Phi = error_transition(A * dt)
     z = np.concatenate((np.asarray(e0, dtype=float), np.zeros(6)))
     out = np.empty((n, 6))
     for i in range(n):

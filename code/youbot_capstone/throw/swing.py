@@ -39,7 +39,7 @@ from numpy.typing import NDArray
 from ..ballistics import GRAVITY, ballistic_landing
 from ..inverse_kinematics import planar_arm_ik
 from ..next_state import next_state_floats
-from ..youbot import ARM_BASE_X, DT, GRIPPER_LINES, F, end_effector_poses, jacobian
+from ..youbot import ARM_BASE_X, DT, GRIPPER_LINES, H0, end_effector_poses, jacobian, lines_for
 
 __all__ = [
     "WINDUP_POSTURE",
@@ -163,13 +163,12 @@ def _line_factor(i: int) -> float:
     return (swing_profile(t0) + 4.0 * swing_profile(t0 + DT / 2) + swing_profile(t0 + DT)) / 6.0
 
 
-SWING_LINES = round((RAMP_UP + CRUISE + RAMP_DOWN) / DT)  # lines of the whole swing
-RELEASE_LINE = round((RAMP_UP + RELEASE_AFTER) / DT)  # swing line at which the gripper column is 0
+SWING_LINES = lines_for(RAMP_UP + CRUISE + RAMP_DOWN)  # lines of the whole swing
+RELEASE_LINE = lines_for(RAMP_UP + RELEASE_AFTER)  # swing line at which the gripper column is 0
 
 
 # --- chassis motion by odometry ----------------------------------------------------------------
 
-_F_PINV = np.linalg.pinv(F)  # F is 3×4 of full row rank: F F⁺ = I, so F⁺ realises any body twist
 
 
 def chassis_step(q: npt.ArrayLike, q_next: npt.ArrayLike) -> list[float]:
@@ -194,7 +193,7 @@ def chassis_step(q: npt.ArrayLike, q_next: npt.ArrayLike) -> list[float]:
         det = (sw * sw + (1.0 - cw) ** 2) / (wz * wz)
         vx = (sw * bx + (1.0 - cw) * by) / wz / det
         vy = (-(1.0 - cw) * bx + sw * by) / wz / det
-    return (_F_PINV @ np.array([wz, vx, vy])).tolist()
+    return (H0 @ np.array([wz, vx, vy])).tolist()
 
 
 def _quintic(tau: float) -> float:
@@ -211,7 +210,7 @@ def windup_lines(start: npt.ArrayLike, pose0: npt.ArrayLike, posture: npt.ArrayL
     turn = abs(pose0[0] - start[0])
     arm = float(np.abs(np.asarray(posture, dtype=float) - start[3:8]).max())
     t = max(WINDUP_MIN_TIME, 1.875 * max(dist / v, turn / w, arm / a))
-    return math.ceil(round(t / DT, 9))
+    return lines_for(t)
 
 
 def windup_configs(
@@ -244,7 +243,7 @@ def swing_configs(start: npt.ArrayLike, speed: float) -> list[list[float]]:
     """
     cfg = [float(v) for v in np.asarray(start, dtype=float)[:12]]
     rates = np.asarray(SWING_JOINT_RATES) * speed
-    wheel = (_F_PINV @ np.array([0.0, SWING_CHASSIS_SPEED * speed, 0.0])).tolist()
+    wheel = (H0 @ np.array([0.0, SWING_CHASSIS_SPEED * speed, 0.0])).tolist()
     out = []
     for i in range(SWING_LINES):
         f = _line_factor(i)
@@ -343,7 +342,7 @@ def plan_throw_configs(
     pose0 = np.asarray(swing_start, dtype=float)
     n_w = windup_lines(lift_end, pose0)
     wind = windup_configs(lift_end, pose0, n_w)
-    hold = [wind[-1]] * round(WINDUP_HOLD / DT)
+    hold = [wind[-1]] * lines_for(WINDUP_HOLD)
     swing = swing_configs(wind[-1], float(speed))
     stop = [swing[-1]] * STOP_LINES
     lines = wind + hold + swing + stop
