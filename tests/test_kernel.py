@@ -18,7 +18,7 @@ from youbot_capstone.task import TaskError, default_task, parse_task
 from youbot_capstone.trajectory_generator import SEGMENT_KINDS, rows_to_transforms
 from youbot_capstone.youbot import DEFAULT_JOINT_LIMITS, end_effector_pose, jacobian, kinematics_floats
 
-fc = importlib.import_module("youbot_capstone.feedback_control")  # the package exports the function
+fc = importlib.import_module("youbot_capstone._control_kernels")  # the loop's kernels under feedback_control
 RNG = np.random.default_rng(7)
 
 

@@ -246,7 +246,7 @@ def test_runscript_reproduces_results_throw(tmp_path, results_throw, capsys):
 
 
 def test_null_space_heading_pull_takes_the_nearer_turn():
-    from youbot_capstone.feedback_control import null_motion_floats
+    from youbot_capstone._control_kernels import null_motion_floats
     from youbot_capstone.planning import plan_task
     from youbot_capstone.simulation import control_constants
     from youbot_capstone.task import default_task

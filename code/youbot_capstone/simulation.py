@@ -6,12 +6,13 @@ Each pass of the loop (N-1 passes for an N-row reference, each 0.01/k s) is one 
 1. X = T_se(config)                                                     (youbot.pose_floats)
    and the Jacobian's numbers in the arm-plane frame at the step's
    predicted midpoint θ + ½ θ̇_prev Δt (or at θ: jacobian_at = "start")  (youbot.arm_floats)
-2. V, X_err, ∫X_err = Eq. 13.37 for X, X_d[i], V_d[i], Kp, Ki         (feedback_control.feedback_floats)
-3. (u, θ̇) = J_e⁺ V with joint limits, weights, null motion, scaling    (feedback_control.speeds_floats)
+2. V, X_err, ∫X_err = Eq. 13.37 for X, X_d[i], V_d[i], Kp, Ki         (_control_kernels.feedback_floats)
+3. (u, θ̇) = J_e⁺ V with joint limits, weights, null motion, scaling    (_control_kernels.speeds_floats)
 4. config = next_state(config, (u, θ̇), Δt)                             (next_state.next_state_floats)
 
-The public milestone functions (``feedback_control``, ``commanded_speeds``, ``next_state``) are thin
-views of the same kernels: chaining them reproduces ``simulate`` step for step (a test checks it).
+The public milestone functions reproduce it: ``commanded_speeds`` and ``next_state`` are views of the
+same kernels and ``feedback_control`` is Eq. 13.37 as the book writes it; chaining them gives
+``simulate``'s configurations step for step (a test checks it).
 Every k-th configuration is kept for the CSV, with the gripper state of the reference at that
 instant, and the X_err of the same instant.
 """
@@ -25,7 +26,7 @@ from itertools import chain
 import numpy as np
 from numpy.typing import NDArray
 
-from .feedback_control import NO_GAIN, ControlConstants, feedback_floats, null_motion_floats, speeds_floats
+from ._control_kernels import NO_GAIN, ControlConstants, feedback_floats, null_motion_floats, speeds_floats
 from .lie import se3_inv, se3_log
 from .next_state import next_state_floats
 from .planning import Plan, plan_task

@@ -44,6 +44,10 @@ F = np.array(
 )
 #: H(0) = F⁺ (Eq. 13.33 at the chassis): the wheel speeds that give the body twist (ω_bz, v_bx, v_by).
 H0 = (1.0 / r) * np.array([[-(l + w), 1.0, -1.0], [l + w, 1.0, 1.0], [l + w, 1.0, -1.0], [-(l + w), 1.0, 1.0]])
+#: F⁺ as numpy's SVD pseudoinverse computes it: H0 to within 2e-14.  The planners (``throw.swing``,
+#: ``obstacles.planner``) turn chassis motions into wheel angles with it and the control loop uses H0;
+#: the committed results were made so (either one in place of the other moves their last digits).
+F_PINV = np.linalg.pinv(F)
 #: F6 embeds F in a 6-vector twist (0, 0, ω_bz, v_bx, v_by, 0).
 F6 = np.vstack((np.zeros((2, 4)), F, np.zeros((1, 4))))
 
@@ -177,19 +181,42 @@ def pose_floats(c: list[float]) -> tuple[tuple[float, ...], ...]:
     return _pose_rows(x, y, cos(phi), sin(phi), cos(psi), sin(psi), c4, s4, cos(t5), sin(t5), radius, height)
 
 
-def arm_floats(t1: float, t2: float, t3: float, t4: float, t5: float) -> tuple[float, ...]:
-    """``arm``: the 19 numbers that define the Jacobian of joint angles J1..J5 in the arm-plane frame
+class ArmFrame(NamedTuple):
+    """The 19 numbers that define the Jacobian of joint angles J1..J5 in the arm-plane frame
     A = Rz(φ + θ1) (axes radial, tangential, up; origin at {e}); they do not depend on the chassis.
 
-    ``(x0, x1, x2, y0, y1, z0, z1, z2, dx, dy, c1, s1, radius, dr2, dz2, dr3, dz3, dr4, dz4)`` — A's
-    axes in {e} (the rows of R_Ae: x_A = (x0, x1, x2), y_A = (y0, y1, 0), z_A = (z0, z1, z2)), {e}
-    relative to {b} in A (dx, dy), cos θ1, sin θ1, {e} ahead of the J1 axis, and the (radial, up)
-    offsets of {e} from joints 2, 3, 4.  In A the Jacobian is sparse (``arm_frame_jacobian``):
-    wheels ``(0, 0, ·, ·, ·, 0)``, J1 ``(0, 0, 1, 0, radius, 0)``, Jk ``(0, -1, 0, -dz_k, 0, dr_k)``,
-    J5 ``(x2, 0, z2, 0, 0, 0)``; the control loop solves
-    in A without ever forming J_e.  Scalar arithmetic: a dozen small numpy calls would cost more
-    than all of it.
+    In A the Jacobian is sparse (``arm_frame_jacobian``): wheels ``(0, 0, ·, ·, ·, 0)``, J1
+    ``(0, 0, 1, 0, radius, 0)``, Jk ``(0, -1, 0, -dz_k, 0, dr_k)``, J5 ``(xa2, 0, za2, 0, 0, 0)``; the
+    control loop solves in A without ever forming J_e (``_control_kernels.speeds_floats``).
     """
+
+    xa0: float  #: x_A in {e} (the first row of R_Ae)
+    xa1: float
+    xa2: float  #: also J5's axis in A is (xa2, 0, za2)
+    ya0: float  #: y_A in {e}: (ya0, ya1, 0)
+    ya1: float
+    za0: float  #: z_A in {e}
+    za1: float
+    za2: float
+    dx: float  #: {e} relative to {b}, in A [m]
+    dy: float
+    c1: float  #: cos θ1
+    s1: float  #: sin θ1
+    radius: float  #: {e} ahead of the J1 axis [m]
+    dr2: float  #: (radial, up) offset of {e} from joint 2 [m]
+    dz2: float
+    dr3: float  #: ... from joint 3
+    dz3: float
+    dr4: float  #: ... from joint 4
+    dz4: float
+
+
+_new_tuple = tuple.__new__  # ArmFrame from a built tuple: a quarter of the NamedTuple constructor's cost
+
+
+def arm_floats(t1: float, t2: float, t3: float, t4: float, t5: float) -> ArmFrame:
+    """The ``ArmFrame`` of joint angles J1..J5.  Scalar arithmetic: a dozen small numpy calls would
+    cost more than all of it."""
     a3 = t2 + t3
     a4 = a3 + t4
     s4, c4 = sin(a4), cos(a4)
@@ -203,11 +230,11 @@ def arm_floats(t1: float, t2: float, t3: float, t4: float, t5: float) -> tuple[f
     radius = J2_OFFSET_X + dr2  # {e} ahead of the J1 axis
     # A's axes in {e} (rows of R_Ae = Ry(-a4) Rz(θ5)); p_e - p_b in A is (ARM_BASE_X c1 + radius, -ARM_BASE_X s1).
     c4c5 = c4 * c5
-    return (c4c5, -c4 * s5, -s4, s5, c5, s4 * c5, -s4 * s5, c4,
-            ARM_BASE_X * c1 + radius, -ARM_BASE_X * s1, c1, s1, radius, dr2, dz2, dr3, dz3, dr4, dz4)
+    return _new_tuple(ArmFrame, (c4c5, -c4 * s5, -s4, s5, c5, s4 * c5, -s4 * s5, c4, ARM_BASE_X * c1 + radius,
+                                 -ARM_BASE_X * s1, c1, s1, radius, dr2, dz2, dr3, dz3, dr4, dz4))
 
 
-def kinematics_floats(c: list[float]) -> tuple[tuple[tuple[float, ...], ...], tuple[float, ...]]:
+def kinematics_floats(c: list[float]) -> tuple[tuple[tuple[float, ...], ...], ArmFrame]:
     """``(pose_floats(c), arm_floats(J1..J5))``: T_se's top rows and the Jacobian's numbers of one
     configuration ``c`` = ``(φ, x, y, J1..J5, ...)``, the kernel of ``end_effector_pose`` and
     ``pose_and_jacobian``.  (The control loop evaluates the two at different joint angles: the pose
@@ -215,26 +242,26 @@ def kinematics_floats(c: list[float]) -> tuple[tuple[tuple[float, ...], ...], tu
     return pose_floats(c), arm_floats(*c[3:8])
 
 
-def chassis_frame_map(arm: tuple[float, ...]) -> NDArray[np.float64]:
+def chassis_frame_map(arm: ArmFrame) -> NDArray[np.float64]:
     """P (6×3): the end-effector twist in A caused by a chassis body twist (ω_bz, v_bx, v_by).
 
     x_b, y_b in A are (c1, -s1), (s1, c1) and ẑ × (dx, dy) = (-dy, dx); the wheel columns of the
     Jacobian in A are ``P F``.
     """
-    dx, dy, c1, s1 = arm[8:12]
+    dx, dy, c1, s1 = arm.dx, arm.dy, arm.c1, arm.s1
     return np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [1.0, 0.0, 0.0],
                      [-dy, c1, s1], [dx, -s1, c1], [0.0, 0.0, 0.0]])
 
 
-def arm_frame_jacobian(arm: tuple[float, ...]) -> NDArray[np.float64]:
-    """The 6×9 Jacobian with twists in the arm-plane frame A (see ``arm_floats``)."""
-    radius, dr2, dz2, dr3, dz3, dr4, dz4 = arm[12:]
+def arm_frame_jacobian(arm: ArmFrame) -> NDArray[np.float64]:
+    """The 6×9 Jacobian with twists in the arm-plane frame A (see ``ArmFrame``)."""
+    radius, dr2, dz2, dr3, dz3, dr4, dz4 = arm.radius, arm.dr2, arm.dz2, arm.dr3, arm.dz3, arm.dr4, arm.dz4
     J = np.zeros((6, 9))
     J[:, :4] = chassis_frame_map(arm) @ F
     J[2, 4], J[4, 4] = 1.0, radius
     for col, (dr, dz) in zip((5, 6, 7), ((dr2, dz2), (dr3, dz3), (dr4, dz4))):
         J[1, col], J[3, col], J[5, col] = -1.0, -dz, dr
-    J[0, 8], J[2, 8] = arm[2], arm[7]
+    J[0, 8], J[2, 8] = arm.xa2, arm.za2
     return J
 
 
@@ -275,7 +302,7 @@ def pose_and_jacobian(config: npt.ArrayLike) -> tuple[NDArray[np.float64], NDArr
          [ 0.0117,  0.0117,  0.0117,  0.0117]]
     """
     T, arm = kinematics_floats(_config_list(config))
-    R_Ae = np.array([arm[0:3], (arm[3], arm[4], 0.0), arm[5:8]])  # rows: A's axes in {e}, so a vector
+    R_Ae = np.array([arm[0:3], (arm.ya0, arm.ya1, 0.0), arm[5:8]])  # rows: A's axes in {e}, so a vector
     # in A maps to {e} by R_Aeᵀ
     J_A = arm_frame_jacobian(arm)
     J = np.vstack((R_Ae.T @ J_A[:3], R_Ae.T @ J_A[3:]))

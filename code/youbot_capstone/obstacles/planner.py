@@ -32,12 +32,11 @@ from numpy.typing import NDArray
 
 from ..collision import min_clearance
 from ..errors import EXIT_FAILED, PlanningError, UserError
-from ..lie import rotation_angles
 from ..trajectory_generator import _time_scaling
 from ..youbot import (
     ARM_BASE_X,
     CHASSIS_HEIGHT,
-    H0,
+    F_PINV,
     J2_OFFSET_X,
     L2,
     L3,
@@ -416,7 +415,7 @@ def _wheel_rates(configs: NDArray[np.float64]) -> NDArray[np.float64]:
     phi = 0.5 * (configs[:-1, 0] + configs[1:, 0])
     c, s = np.cos(phi), np.sin(phi)
     body = np.stack((d[:, 0], c * d[:, 1] + s * d[:, 2], -s * d[:, 1] + c * d[:, 2]), axis=1)
-    return body @ H0.T  # H(0) = F⁺
+    return body @ F_PINV.T
 
 
 def path_costs(
@@ -428,7 +427,10 @@ def path_costs(
     joint angle changes / ``SPEED_SHARE`` of their limits."""
     dp = np.linalg.norm(np.diff(poses[:, :3, 3], axis=0), axis=1)
     rel = np.einsum("nji,njk->nik", poses[:-1, :3, :3], poses[1:, :3, :3])
-    dtheta = rotation_angles(rel)
+    # arccos, not lie.rotation_angles: the committed results/obstacles were planned with it (the two
+    # differ in the last bits, which move X_err's 10th digit); its error on a dense path's small steps
+    # (~1e-8 rad) is far below anything a time parametrisation can tell
+    dtheta = np.arccos(np.clip((np.trace(rel, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0))
     wheels = np.abs(_wheel_rates(configs)).max(axis=1)
     joints = np.abs(np.diff(configs[:, 3:8], axis=0)).max(axis=1)
     return np.maximum.reduce([

@@ -39,7 +39,7 @@ from numpy.typing import NDArray
 from ..ballistics import GRAVITY, ballistic_landing
 from ..inverse_kinematics import planar_arm_ik
 from ..next_state import next_state_floats
-from ..youbot import ARM_BASE_X, DT, GRIPPER_LINES, H0, end_effector_poses, jacobian, lines_for
+from ..youbot import ARM_BASE_X, DT, F_PINV, GRIPPER_LINES, end_effector_poses, jacobian, lines_for
 
 __all__ = [
     "WINDUP_POSTURE",
@@ -193,7 +193,7 @@ def chassis_step(q: npt.ArrayLike, q_next: npt.ArrayLike) -> list[float]:
         det = (sw * sw + (1.0 - cw) ** 2) / (wz * wz)
         vx = (sw * bx + (1.0 - cw) * by) / wz / det
         vy = (-(1.0 - cw) * bx + sw * by) / wz / det
-    return (H0 @ np.array([wz, vx, vy])).tolist()
+    return (F_PINV @ np.array([wz, vx, vy])).tolist()
 
 
 def _quintic(tau: float) -> float:
@@ -243,7 +243,7 @@ def swing_configs(start: npt.ArrayLike, speed: float) -> list[list[float]]:
     """
     cfg = [float(v) for v in np.asarray(start, dtype=float)[:12]]
     rates = np.asarray(SWING_JOINT_RATES) * speed
-    wheel = (H0 @ np.array([0.0, SWING_CHASSIS_SPEED * speed, 0.0])).tolist()
+    wheel = (F_PINV @ np.array([0.0, SWING_CHASSIS_SPEED * speed, 0.0])).tolist()
     out = []
     for i in range(SWING_LINES):
         f = _line_factor(i)
