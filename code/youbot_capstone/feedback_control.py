@@ -100,6 +100,19 @@ def feedback_control(
     Output: ``V = (0, 0, 0, 21.409, 0, 6.455)``, ``Xerr = (0, 0.171, 0, 0.080, 0, 0.107)``;
     with ``Kp = 1``: ``V = (0, 0.171, 0, 21.488, 0, 6.562)``.  (With the 3-decimal X instead,
     V = (0, 0, 0, 21.400, 0, 6.450): the page's values are those of the exact X.)
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from youbot_capstone.youbot import end_effector_pose
+    >>> X = end_effector_pose([0, 0, 0, 0, 0, 0.2, -1.6, 0])
+    >>> Xd = [[0, 0, 1, 0.5], [0, 1, 0, 0], [-1, 0, 0, 0.5], [0, 0, 0, 1]]
+    >>> Xd_next = [[0, 0, 1, 0.6], [0, 1, 0, 0], [-1, 0, 0, 0.3], [0, 0, 0, 1]]
+    >>> fb = feedback_control(X, Xd, Xd_next, Kp=0, Ki=0, dt=0.01)
+    >>> (np.round(fb.V, 3) + 0.0).tolist()
+    [0.0, 0.0, 0.0, 21.409, 0.0, 6.455]
+    >>> (np.round(fb.Xerr, 3) + 0.0).tolist()
+    [0.0, 0.171, 0.0, 0.08, 0.0, 0.107]
     """
     X, Xd, Xd_next = _transform(X), _transform(Xd), _transform(Xd_next)
     E = se3_inv(X) @ Xd  # X⁻¹ X_d
@@ -176,6 +189,19 @@ def commanded_speeds(
     Example Input: the course's Milestone 3 test, configuration ``θ = (0, 0, 0.2, -1.6, 0)`` at the
     origin, ``V = (0, 0.171, 0, 21.488, 0, 6.562)``.
     Output: ``(157.5, 157.5, 157.5, 157.5, 0, -654.3, 1400.9, -746.8, 0)``.
+
+    Examples
+    --------
+    The twist of ``feedback_control``'s example with ``Kp = 1`` (the page prints it to 3 decimals):
+
+    >>> import numpy as np
+    >>> from youbot_capstone.youbot import end_effector_pose
+    >>> config = [0, 0, 0, 0, 0, 0.2, -1.6, 0, 0, 0, 0, 0]
+    >>> Xd = [[0, 0, 1, 0.5], [0, 1, 0, 0], [-1, 0, 0, 0.5], [0, 0, 0, 1]]
+    >>> Xd_next = [[0, 0, 1, 0.6], [0, 1, 0, 0], [-1, 0, 0, 0.3], [0, 0, 0, 1]]
+    >>> V = feedback_control(end_effector_pose(config), Xd, Xd_next, Kp=1, Ki=0, dt=0.01).V
+    >>> (np.round(commanded_speeds(config, V), 1) + 0.0).tolist()
+    [157.5, 157.5, 157.5, 157.5, 0.0, -654.3, 1400.9, -746.8, 0.0]
     """
     cfg = np.asarray(config, dtype=float).ravel().tolist()
     c = ControlConstants.make(dt=dt, weights=weights, tolerance=tolerance, joint_limits=joint_limits,

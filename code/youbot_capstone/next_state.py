@@ -74,9 +74,15 @@ def next_state(
     ndarray, shape (12,)
         The new configuration.
 
-    Example Input: ``next_state(np.zeros(12), [10, 10, 10, 10, 0, 0, 0, 0, 0], 0.01, 12.3)``
-    Output: chassis x = 0.00475, wheels = 0.1, everything else 0.  A hundred such steps drive the
-    chassis 0.475 m forward (the course's first test).
+    Examples
+    --------
+    All four wheels at 10 rad/s for 0.01 s: the chassis moves r/4 · 0.1 = 0.00475 m forward (a
+    hundred such steps are the course's first test, 0.475 m).
+
+    >>> import numpy as np
+    >>> q = next_state(np.zeros(12), [10, 10, 10, 10, 0, 0, 0, 0, 0], 0.01, 12.3)
+    >>> round(float(q[1]), 5), q[8:].tolist()
+    (0.00475, [0.1, 0.1, 0.1, 0.1])
     """
     cfg = np.asarray(config, dtype=float).ravel().tolist()
     u = np.asarray(controls, dtype=float).ravel().tolist()

@@ -73,6 +73,89 @@ _EVENTS = {"grasp": "close", "release": "open"}
 _VERTICAL = ("approach", "lift", "place", "retreat")
 
 
+
+def trajectory_generator(
+    Tse_initial: npt.ArrayLike,
+    Tsc_initial: npt.ArrayLike,
+    Tsc_final: npt.ArrayLike,
+    Tce_grasp: npt.ArrayLike,
+    Tce_standoff: npt.ArrayLike,
+    k: int = 1,
+    *,
+    max_linear_speed: float = MAX_LINEAR_SPEED,
+    max_angular_speed: float = MAX_ANGULAR_SPEED,
+    method: str = "cartesian",
+    time_scaling: int = 5,
+    hold_lines: int = GRIPPER_LINES,
+    durations: Sequence[float | None] | None = None,
+) -> NDArray[np.float64]:
+    """The eight-segment reference trajectory of {e}, as (N, 13) rows.
+
+    Parameters
+    ----------
+    Tse_initial : array-like, shape (4, 4)
+        Initial configuration of the reference.
+    Tsc_initial, Tsc_final : array-like, shape (4, 4)
+        Cube's initial and desired final configurations.
+    Tce_grasp, Tce_standoff : array-like, shape (4, 4)
+        {e} relative to {c} when grasping, and at the standoff before/after grasping (used at both
+        the pick and the place).
+    k : int
+        Reference configurations per 0.01 s (controller rate 100·k Hz).
+    max_linear_speed, max_angular_speed : float
+        Peak speeds [m/s], [rad/s] of the reference; they set every motion segment's duration.
+    method : {"cartesian", "screw"}
+        Decoupled straight line + rotation, or constant screw motion.
+    time_scaling : {3, 5}
+        Cubic or quintic time scaling.
+    hold_lines : int
+        Lines (per 0.01 s) of each gripper segment; ≥ 63 for the gripper to finish.
+    durations : sequence of 8 (float or None), optional
+        Segment durations [s] to use instead of the automatic ones (motion segments) or of
+        ``hold_lines`` (gripper segments, never shorter than it); ``None`` keeps the automatic one.
+
+    Returns
+    -------
+    ndarray, shape (N, 13)
+        Rows ``r11, r12, r13, r21, r22, r23, r31, r32, r33, px, py, pz, gripper``; N = 1 + k·Σ steps.
+        The first row is ``Tse_initial``, the last ``Tsc_final @ Tce_standoff``.
+
+    Example Input: the default capstone task (cube at (1, 0, 0), goal (0, -1, -π/2), ``Tse_initial``
+    of the course, the default grasp pitched 165° (15° from straight down) with a 0.1 m standoff),
+    ``k = 1``.
+    Output: about 1,700 rows; rows 0 and -1 are the two poses named above, and rows right after each
+    gripper change repeat the same pose 63 times.
+
+    Examples
+    --------
+    >>> import math
+    >>> from youbot_capstone.grasps import grasp_transforms
+    >>> from youbot_capstone.youbot import cube_pose
+    >>> Tce_grasp, Tce_standoff = grasp_transforms(math.radians(165), 0.1)
+    >>> Tse_initial = [[0, 0, 1, 0], [0, 1, 0, 0], [-1, 0, 0, 0.5], [0, 0, 0, 1]]
+    >>> rows = trajectory_generator(Tse_initial, cube_pose([1, 0, 0]), cube_pose([0, -1, -math.pi / 2]),
+    ...                             Tce_grasp, Tce_standoff)
+    >>> rows.shape, rows[0, 9:].tolist()
+    ((1691, 13), [0.0, 0.0, 0.5, 0.0])
+    """
+    if not (isinstance(k, (int, np.integer)) and k >= 1):
+        raise ValueError("k must be a positive integer")
+    segments = plan_segments(
+        Tse_initial,
+        Tsc_initial,
+        Tsc_final,
+        Tce_grasp,
+        Tce_standoff,
+        max_linear_speed=max_linear_speed,
+        max_angular_speed=max_angular_speed,
+        method=method,
+        time_scaling=time_scaling,
+        hold_lines=hold_lines,
+        durations=durations,
+    )
+    return trajectory_rows(segments, int(k))
+
+
 @dataclass(frozen=True, kw_only=True, eq=False)
 class Segment:
     """One piece of the reference: from ``start`` to ``end`` in ``steps`` × 0.01 s.
@@ -246,73 +329,3 @@ def rows_to_transforms(rows: npt.ArrayLike) -> NDArray[np.float64]:
     T[:, :3, 3] = rows[:, 9:12]
     T[:, 3, 3] = 1.0
     return T
-
-
-def trajectory_generator(
-    Tse_initial: npt.ArrayLike,
-    Tsc_initial: npt.ArrayLike,
-    Tsc_final: npt.ArrayLike,
-    Tce_grasp: npt.ArrayLike,
-    Tce_standoff: npt.ArrayLike,
-    k: int = 1,
-    *,
-    max_linear_speed: float = MAX_LINEAR_SPEED,
-    max_angular_speed: float = MAX_ANGULAR_SPEED,
-    method: str = "cartesian",
-    time_scaling: int = 5,
-    hold_lines: int = GRIPPER_LINES,
-    durations: Sequence[float | None] | None = None,
-) -> NDArray[np.float64]:
-    """The eight-segment reference trajectory of {e}, as (N, 13) rows.
-
-    Parameters
-    ----------
-    Tse_initial : array-like, shape (4, 4)
-        Initial configuration of the reference.
-    Tsc_initial, Tsc_final : array-like, shape (4, 4)
-        Cube's initial and desired final configurations.
-    Tce_grasp, Tce_standoff : array-like, shape (4, 4)
-        {e} relative to {c} when grasping, and at the standoff before/after grasping (used at both
-        the pick and the place).
-    k : int
-        Reference configurations per 0.01 s (controller rate 100·k Hz).
-    max_linear_speed, max_angular_speed : float
-        Peak speeds [m/s], [rad/s] of the reference; they set every motion segment's duration.
-    method : {"cartesian", "screw"}
-        Decoupled straight line + rotation, or constant screw motion.
-    time_scaling : {3, 5}
-        Cubic or quintic time scaling.
-    hold_lines : int
-        Lines (per 0.01 s) of each gripper segment; ≥ 63 for the gripper to finish.
-    durations : sequence of 8 (float or None), optional
-        Segment durations [s] to use instead of the automatic ones (motion segments) or of
-        ``hold_lines`` (gripper segments, never shorter than it); ``None`` keeps the automatic one.
-
-    Returns
-    -------
-    ndarray, shape (N, 13)
-        Rows ``r11, r12, r13, r21, r22, r23, r31, r32, r33, px, py, pz, gripper``; N = 1 + k·Σ steps.
-        The first row is ``Tse_initial``, the last ``Tsc_final @ Tce_standoff``.
-
-    Example Input: the default capstone task (cube at (1, 0, 0), goal (0, -1, -π/2), ``Tse_initial``
-    of the course, the default grasp pitched 165° (15° from straight down) with a 0.1 m standoff),
-    ``k = 1``.
-    Output: about 2,000 rows; rows 0 and -1 are the two poses named above, and rows right after each
-    gripper change repeat the same pose 63 times.
-    """
-    if not (isinstance(k, (int, np.integer)) and k >= 1):
-        raise ValueError("k must be a positive integer")
-    segments = plan_segments(
-        Tse_initial,
-        Tsc_initial,
-        Tsc_final,
-        Tce_grasp,
-        Tce_standoff,
-        max_linear_speed=max_linear_speed,
-        max_angular_speed=max_angular_speed,
-        method=method,
-        time_scaling=time_scaling,
-        hold_lines=hold_lines,
-        durations=durations,
-    )
-    return trajectory_rows(segments, int(k))
