@@ -7,8 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from youbot_capstone import commanded_speeds, feedback_control, next_state, simulate
+from youbot_capstone import commanded_speeds, simulate
 from youbot_capstone.check import check_csv
+from youbot_capstone.feedback_control import feedback_control
+from youbot_capstone.next_state import next_state
 from youbot_capstone.outputs import controller_name
 from youbot_capstone.planning import plan_task
 from youbot_capstone.simulation import control_constants, control_step_floats
@@ -16,7 +18,7 @@ from youbot_capstone.task import TaskError, default_task, parse_task
 from youbot_capstone.trajectory_generator import SEGMENT_KINDS, rows_to_transforms
 from youbot_capstone.youbot import DEFAULT_JOINT_LIMITS, end_effector_pose, jacobian, kinematics_floats
 
-fc = importlib.import_module("youbot_capstone.feedback_control")  # the package exports the function
+fc = importlib.import_module("youbot_capstone._control_kernels")  # the loop's kernels under feedback_control
 RNG = np.random.default_rng(7)
 
 

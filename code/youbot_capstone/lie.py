@@ -29,11 +29,13 @@ __all__ = [
     "se3_inv",
     "adjoint",
     "rotation_angle",
+    "rotation_angles",
     "rot_z",
     "so3_exp_many",
     "so3_log_many",
     "se3_log_many",
     "relative_twists",
+    "wrap_quarter_turn",
 ]
 
 # Below this angle the series expansions are used: their truncation error (θ⁴/120 relative) is
@@ -59,6 +61,16 @@ def rot_z(angle: float) -> NDArray[np.float64]:
     """Rotation matrix about +z by ``angle`` [rad]."""
     c, s = math.cos(angle), math.sin(angle)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def wrap_quarter_turn(angle: float) -> float:
+    """|angle| modulo a quarter turn (the cube's 90° symmetry about its vertical axis), in [0, π/4].
+
+    Example Input: ``wrap_quarter_turn(-math.pi / 2 - 0.1)``
+    Output: ``0.1``
+    """
+    a = math.fmod(abs(angle), math.pi / 2)
+    return min(a, math.pi / 2 - a)
 
 
 def so3_exp(omega_theta: npt.ArrayLike) -> NDArray[np.float64]:
@@ -116,6 +128,23 @@ def rotation_angle(R: npt.ArrayLike) -> float:
     s = 0.5 * math.sqrt(ax * ax + ay * ay + az * az)
     c = max(-1.0, min(1.0, 0.5 * (r00 + r11 + r22 - 1.0)))
     return math.atan2(s, c)
+
+
+def rotation_angles(R: npt.ArrayLike) -> NDArray[np.float64]:
+    """Vectorised ``rotation_angle``: (N, 3, 3) rotations -> (N,) angles in [0, π], the same atan2 form.
+
+    Example Input: ``rotation_angles([np.eye(3), rot_z(3.0)])``
+    Output: ``[0, 3]``
+    """
+    return _angles(np.asarray(R, dtype=float).reshape(-1, 3, 3))[0]
+
+
+def _angles(R: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+    """(θ, the skew part's axis 2 sin θ ω̂, sin θ, cos θ) of (N, 3, 3) rotations."""
+    a = np.stack((R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]), axis=1)
+    s = 0.5 * np.sqrt(np.einsum("ij,ij->i", a, a))
+    c = np.clip(0.5 * (np.trace(R, axis1=1, axis2=2) - 1.0), -1.0, 1.0)
+    return np.arctan2(s, c), a, s, c
 
 
 def _se3_log_floats(
@@ -191,10 +220,7 @@ def se3_log(T: npt.ArrayLike) -> NDArray[np.float64]:
 def so3_log_many(R: npt.ArrayLike) -> NDArray[np.float64]:
     """Vectorised ``so3_log``: (N, 3, 3) rotations -> (N, 3) exponential coordinates, same branches."""
     R = np.asarray(R, dtype=float).reshape(-1, 3, 3)
-    a = np.stack((R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]), axis=1)
-    s = 0.5 * np.sqrt(np.einsum("ij,ij->i", a, a))
-    c = np.clip(0.5 * (np.trace(R, axis1=1, axis2=2) - 1.0), -1.0, 1.0)
-    theta = np.arctan2(s, c)
+    theta, a, s, c = _angles(R)
     f = np.where(theta < _SMALL_ANGLE, 0.5 + theta * theta / 12.0, 0.5 * theta / np.where(s > 0, s, 1.0))
     out = f[:, None] * a
     big = c < 0.0

@@ -28,7 +28,8 @@ from .errors import safe_text
 from .feedback_control import gain_diagonal
 from .lie import rotation_angle
 from .manipulability import ACTIVE_BELOW, ELBOW_AREA, elbow_manipulability
-from .planning import CONVERGED
+from .plot_data import COMPONENTS, PLOT_DPI, PLOT_NAME, PNG_NAME, PlotData, plot_data
+from .settling import SETTLE_TOLERANCE
 from .simulation import Result
 from .youbot import DT, end_effector_pose
 
@@ -45,18 +46,16 @@ __all__ = [
     "write_files",
     "CSV_NAME",
     "XERR_NAME",
+    "PLOT_NAME",
+    "PNG_NAME",
+    "PLOT_DPI",
+    "COMPONENTS",
 ]
 
 CSV_NAME = "youbot.csv"
 XERR_NAME = "Xerr.csv"
-PLOT_NAME = "Xerr.pdf"
-PNG_NAME = "Xerr.png"
 LOG_NAME = "log.txt"
 README_NAME = "README.txt"
-PLOT_DPI = 80  #: Xerr.png is 720 × 640 pixels
-
-COMPONENTS = ("ωx", "ωy", "ωz", "vx", "vy", "vz")
-
 
 def xerr_text(xerr: npt.ArrayLike) -> str:
     """X_err log: ωx, ωy, ωz, vx, vy, vz per CSV line (no header; 0.01 s apart)."""
@@ -83,7 +82,7 @@ def error_stats(result: Result) -> ErrorStats:
     """Convergence figures of a run's X_err."""
     e = result.xerr
     norm = np.linalg.norm(e, axis=1)
-    above = np.flatnonzero(norm >= CONVERGED)
+    above = np.flatnonzero(norm >= SETTLE_TOLERANCE)
     conv_line = 0 if len(above) == 0 else int(above[-1]) + 1
     converged = None if conv_line >= len(norm) else conv_line * DT
     X0 = end_effector_pose(result.configs[0])
@@ -111,28 +110,9 @@ def error_stats(result: Result) -> ErrorStats:
     )
 
 
-@dataclass(frozen=True)
-class PlotData:
-    """What the error plot shows, as plain values: ``plot.error_plot`` draws it.  Picklable, so that
-    ``run`` can hand it to the process that draws the plot (``plot_process``)."""
-
-    times: np.ndarray  #: [s], one per CSV line
-    xerr: np.ndarray  #: (N, 6) X_err
-    marks: tuple[tuple[float, str, str, str], ...]  #: vertical marks: (time [s], label, colour, line style)
-    title: str = ""
-
-
-def plot_data(result: Result, title: str = "") -> PlotData:
-    """The ``PlotData`` of a run: X_err against time, the end of segment 1 and the gripper events."""
-    plan = result.plan
-    marks = [(plan.line_ranges()[0][1] * DT, "end of segment 1", "0.35", ":")]
-    marks += [(line * DT, "gripper closes", "tab:green", "--") for line in plan.event_lines("close")]
-    marks += [(line * DT, "gripper opens", "tab:red", "--") for line in plan.event_lines("open")]
-    return PlotData(times=result.times, xerr=result.xerr, marks=tuple(marks), title=title)
-
-
 def __getattr__(name: str) -> Any:
-    """``outputs.error_plot`` and ``outputs.figure_bytes`` still work, importing matplotlib only then."""
+    """``outputs.error_plot``, ``outputs.figure_bytes`` and ``outputs.plot_files`` are ``plot``'s, importing
+    matplotlib only when asked for."""
     if name in ("error_plot", "figure_bytes", "plot_files"):
         from . import plot
 
@@ -170,10 +150,10 @@ def _settle_text(plan, task) -> str:
     if task.settle is not None:
         need = f"the task asks for at least {task.settle:.2f} s"
     elif plan.settle_capped:
-        need = (f"the feedback needs more than {plan.settle:.0f} s to bring |X_err| below {CONVERGED:g} "
+        need = (f"the feedback needs more than {plan.settle:.0f} s to bring |X_err| below {SETTLE_TOLERANCE:g} "
                 "(a slow integral mode): capped there")
     elif plan.settle > 0:
-        need = f"the feedback needs {plan.settle:.2f} s (twice its time to |X_err| < {CONVERGED:g})"
+        need = f"the feedback needs {plan.settle:.2f} s (twice its time to |X_err| < {SETTLE_TOLERANCE:g})"
     else:
         need = "no feedback settling is needed"
     longer = "the motion" if plan.motion_time >= plan.settle else "the feedback"
@@ -242,7 +222,7 @@ def log_text(result: Result, verdict: Verdict, command: str, physics: tuple[Any,
         f"joint-limit zeroing in {result.limited_steps} steps, speed scaling in {result.scaled_steps}",
         f"  {manipulability_text(result)}",
         "Writing error plot data.",
-        f"  |X_err| < {CONVERGED:g} from t = "
+        f"  |X_err| < {SETTLE_TOLERANCE:g} from t = "
         + (f"{st.converged_time:.2f} s" if st.converged_time is not None else "never")
         + f" (segment 1 ends at {st.segment1_end:.2f} s, the gripper closes at {st.grasp_time:.2f} s)",
         verdict.summary(),
@@ -286,8 +266,8 @@ def readme_text(result: Result, verdict: Verdict, folder: str, physics: tuple[An
         from .throw import report as throw_report
     st = error_stats(result)
     worst = max(range(6), key=lambda i: st.overshoot[i])
-    conv = (f"|X_err| stays below {CONVERGED:g} from t = {st.converged_time:.2f} s"
-            if st.converged_time is not None else f"|X_err| never settles below {CONVERGED:g}")
+    conv = (f"|X_err| stays below {SETTLE_TOLERANCE:g} from t = {st.converged_time:.2f} s"
+            if st.converged_time is not None else f"|X_err| never settles below {SETTLE_TOLERANCE:g}")
     shown = shlex.quote(folder if task_arg is None else task_arg)
     lines = [
         f"{folder} — youbot-capstone {__version__}",

@@ -25,7 +25,6 @@ caller's choice (``youbot_capstone.planning``).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -34,7 +33,7 @@ import numpy.typing as npt
 from numpy.typing import NDArray
 
 from .lie import rotation_angle, se3_exp, se3_inv, se3_log, so3_exp_many, so3_log
-from .youbot import DT, GRIPPER_LINES
+from .youbot import GRIPPER_LINES, lines_for
 
 __all__ = [
     "Segment",
@@ -72,6 +71,89 @@ SEGMENT_KINDS = ("transit", "approach", "grasp", "lift", "transit", "place", "re
 _EVENTS = {"grasp": "close", "release": "open"}
 #: The straight up/down segments: the base keeps still during them when the task asks.
 _VERTICAL = ("approach", "lift", "place", "retreat")
+
+
+
+def trajectory_generator(
+    Tse_initial: npt.ArrayLike,
+    Tsc_initial: npt.ArrayLike,
+    Tsc_final: npt.ArrayLike,
+    Tce_grasp: npt.ArrayLike,
+    Tce_standoff: npt.ArrayLike,
+    k: int = 1,
+    *,
+    max_linear_speed: float = MAX_LINEAR_SPEED,
+    max_angular_speed: float = MAX_ANGULAR_SPEED,
+    method: str = "cartesian",
+    time_scaling: int = 5,
+    hold_lines: int = GRIPPER_LINES,
+    durations: Sequence[float | None] | None = None,
+) -> NDArray[np.float64]:
+    """The eight-segment reference trajectory of {e}, as (N, 13) rows.
+
+    Parameters
+    ----------
+    Tse_initial : array-like, shape (4, 4)
+        Initial configuration of the reference.
+    Tsc_initial, Tsc_final : array-like, shape (4, 4)
+        Cube's initial and desired final configurations.
+    Tce_grasp, Tce_standoff : array-like, shape (4, 4)
+        {e} relative to {c} when grasping, and at the standoff before/after grasping (used at both
+        the pick and the place).
+    k : int
+        Reference configurations per 0.01 s (controller rate 100·k Hz).
+    max_linear_speed, max_angular_speed : float
+        Peak speeds [m/s], [rad/s] of the reference; they set every motion segment's duration.
+    method : {"cartesian", "screw"}
+        Decoupled straight line + rotation, or constant screw motion.
+    time_scaling : {3, 5}
+        Cubic or quintic time scaling.
+    hold_lines : int
+        Lines (per 0.01 s) of each gripper segment; ≥ 63 for the gripper to finish.
+    durations : sequence of 8 (float or None), optional
+        Segment durations [s] to use instead of the automatic ones (motion segments) or of
+        ``hold_lines`` (gripper segments, never shorter than it); ``None`` keeps the automatic one.
+
+    Returns
+    -------
+    ndarray, shape (N, 13)
+        Rows ``r11, r12, r13, r21, r22, r23, r31, r32, r33, px, py, pz, gripper``; N = 1 + k·Σ steps.
+        The first row is ``Tse_initial``, the last ``Tsc_final @ Tce_standoff``.
+
+    Example Input: the default capstone task (cube at (1, 0, 0), goal (0, -1, -π/2), ``Tse_initial``
+    of the course, the default grasp pitched 165° (15° from straight down) with a 0.1 m standoff),
+    ``k = 1``.
+    Output: about 1,700 rows; rows 0 and -1 are the two poses named above, and rows right after each
+    gripper change repeat the same pose 63 times.
+
+    Examples
+    --------
+    >>> import math
+    >>> from youbot_capstone.grasps import grasp_transforms
+    >>> from youbot_capstone.youbot import cube_pose
+    >>> Tce_grasp, Tce_standoff = grasp_transforms(math.radians(165), 0.1)
+    >>> Tse_initial = [[0, 0, 1, 0], [0, 1, 0, 0], [-1, 0, 0, 0.5], [0, 0, 0, 1]]
+    >>> rows = trajectory_generator(Tse_initial, cube_pose([1, 0, 0]), cube_pose([0, -1, -math.pi / 2]),
+    ...                             Tce_grasp, Tce_standoff)
+    >>> rows.shape, rows[0, 9:].tolist()
+    ((1691, 13), [0.0, 0.0, 0.5, 0.0])
+    """
+    if not (isinstance(k, (int, np.integer)) and k >= 1):
+        raise ValueError("k must be a positive integer")
+    segments = plan_segments(
+        Tse_initial,
+        Tsc_initial,
+        Tsc_final,
+        Tce_grasp,
+        Tce_standoff,
+        max_linear_speed=max_linear_speed,
+        max_angular_speed=max_angular_speed,
+        method=method,
+        time_scaling=time_scaling,
+        hold_lines=hold_lines,
+        durations=durations,
+    )
+    return trajectory_rows(segments, int(k))
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -163,7 +245,7 @@ def segment_steps(
         dist = float(np.linalg.norm(T1[:3, 3] - T0[:3, 3]))
     t = _PEAK[time_scaling] * max(dist / max_linear_speed, theta / max_angular_speed)
     # round to 1e-9 first so that e.g. 0.75 s is 75 steps, not 76
-    steps = math.ceil(round(max(t, min_time) / DT, 9))
+    steps = lines_for(max(t, min_time))
     return max(steps, 1)
 
 
@@ -214,7 +296,7 @@ def plan_segments(
                 A, B, max_linear_speed, max_angular_speed, method=method, time_scaling=time_scaling
             )
         if durations is not None and durations[i] is not None:
-            steps = max(steps if hold else 1, math.ceil(round(durations[i] / DT, 9)))
+            steps = max(steps if hold else 1, lines_for(durations[i]))
         segments.append(Segment(
             kind=kind, name=SEGMENT_NAMES[i], start=A, end=B, gripper=grip, steps=steps, event=_EVENTS.get(kind),
             base_still=base_still and kind in _VERTICAL, method="hold" if hold else method,
@@ -247,73 +329,3 @@ def rows_to_transforms(rows: npt.ArrayLike) -> NDArray[np.float64]:
     T[:, :3, 3] = rows[:, 9:12]
     T[:, 3, 3] = 1.0
     return T
-
-
-def trajectory_generator(
-    Tse_initial: npt.ArrayLike,
-    Tsc_initial: npt.ArrayLike,
-    Tsc_final: npt.ArrayLike,
-    Tce_grasp: npt.ArrayLike,
-    Tce_standoff: npt.ArrayLike,
-    k: int = 1,
-    *,
-    max_linear_speed: float = MAX_LINEAR_SPEED,
-    max_angular_speed: float = MAX_ANGULAR_SPEED,
-    method: str = "cartesian",
-    time_scaling: int = 5,
-    hold_lines: int = GRIPPER_LINES,
-    durations: Sequence[float | None] | None = None,
-) -> NDArray[np.float64]:
-    """The eight-segment reference trajectory of {e}, as (N, 13) rows.
-
-    Parameters
-    ----------
-    Tse_initial : array-like, shape (4, 4)
-        Initial configuration of the reference.
-    Tsc_initial, Tsc_final : array-like, shape (4, 4)
-        Cube's initial and desired final configurations.
-    Tce_grasp, Tce_standoff : array-like, shape (4, 4)
-        {e} relative to {c} when grasping, and at the standoff before/after grasping (used at both
-        the pick and the place).
-    k : int
-        Reference configurations per 0.01 s (controller rate 100·k Hz).
-    max_linear_speed, max_angular_speed : float
-        Peak speeds [m/s], [rad/s] of the reference; they set every motion segment's duration.
-    method : {"cartesian", "screw"}
-        Decoupled straight line + rotation, or constant screw motion.
-    time_scaling : {3, 5}
-        Cubic or quintic time scaling.
-    hold_lines : int
-        Lines (per 0.01 s) of each gripper segment; ≥ 63 for the gripper to finish.
-    durations : sequence of 8 (float or None), optional
-        Segment durations [s] to use instead of the automatic ones (motion segments) or of
-        ``hold_lines`` (gripper segments, never shorter than it); ``None`` keeps the automatic one.
-
-    Returns
-    -------
-    ndarray, shape (N, 13)
-        Rows ``r11, r12, r13, r21, r22, r23, r31, r32, r33, px, py, pz, gripper``; N = 1 + k·Σ steps.
-        The first row is ``Tse_initial``, the last ``Tsc_final @ Tce_standoff``.
-
-    Example Input: the default capstone task (cube at (1, 0, 0), goal (0, -1, -π/2), ``Tse_initial``
-    of the course, the default grasp pitched 165° (15° from straight down) with a 0.1 m standoff),
-    ``k = 1``.
-    Output: about 2,000 rows; rows 0 and -1 are the two poses named above, and rows right after each
-    gripper change repeat the same pose 63 times.
-    """
-    if not (isinstance(k, (int, np.integer)) and k >= 1):
-        raise ValueError("k must be a positive integer")
-    segments = plan_segments(
-        Tse_initial,
-        Tsc_initial,
-        Tsc_final,
-        Tce_grasp,
-        Tce_standoff,
-        max_linear_speed=max_linear_speed,
-        max_angular_speed=max_angular_speed,
-        method=method,
-        time_scaling=time_scaling,
-        hold_lines=hold_lines,
-        durations=durations,
-    )
-    return trajectory_rows(segments, int(k))

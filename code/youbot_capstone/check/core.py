@@ -1,8 +1,8 @@
 """The pieces every rule set is made of: limits, one criterion's result, the verdict, the CSV's facts.
 
-A *criterion* is a function ``(Facts) -> Result | None``: it reads what it needs from ``Facts`` (the
+A *criterion* is a function ``(Facts) -> CriterionResult | None``: it reads what it needs from ``Facts`` (the
 CSV, the task, {e} on every line, the gripper events), compares one figure with one ``Limit`` and
-returns a ``Result`` whose message is written from that limit.  ``None`` means the criterion does not
+returns a ``CriterionResult`` whose message is written from that limit.  ``None`` means the criterion does not
 apply (it needs a close or an open the CSV does not have; the ``gripper_events`` criterion says so).
 A rule set is a list of criteria; the ``Verdict`` is the list of their results.
 """
@@ -13,18 +13,18 @@ import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ..lie import se3_inv
-from ..planning import cube_pose
+from ..gripper import GripperEvent, carried_cube, cube_in_gripper, gripper_events
+from ..lie import wrap_quarter_turn
 from ..task import Task
-from ..youbot import DT, GRIPPER_LINES, end_effector_poses
+from ..youbot import DT, GRIPPER_LINES, cube_pose, end_effector_poses
 
 __all__ = [
-    "PASS", "FAIL", "REPORTED", "Limit", "Result", "Verdict", "Facts", "GripperEvent", "Criterion",
+    "PASS", "FAIL", "REPORTED", "Limit", "CriterionResult", "Verdict", "Facts", "GripperEvent", "Criterion",
     "judge", "report", "amount", "wrap_quarter_turn",
 ]
 
@@ -64,7 +64,7 @@ class Limit:
 
 
 @dataclass(frozen=True)
-class Result:
+class CriterionResult:
     """What one criterion found.
 
     ``verdict`` is ``"pass"``, ``"fail"`` or ``"reported"`` (a figure this rule set shows but does not
@@ -98,7 +98,7 @@ class Result:
 def judge(name: str, figure: float, limit: Limit | float, text: str, *, unit: str | None = None,
           fmt: str = ".1f", signed: bool = False, at_least: bool = False, strict: bool = False,
           required: bool = True, failing: bool | None = None,
-          figures: Mapping[str, Any] | None = None) -> Result:
+          figures: Mapping[str, Any] | None = None) -> CriterionResult:
     """A result that compares ``figure`` (already in the shown unit) with ``limit``.
 
     ``text`` is the sentence with ``{figure}`` for the figure; the comparison with the limit is
@@ -125,39 +125,17 @@ def judge(name: str, figure: float, limit: Limit | float, text: str, *, unit: st
     fig_text = format(figure, ("+" if signed else "") + fmt)
     msg = f"{text.format(figure=fig_text)} ({op} {lim})"
     verdict = (FAIL if bad else PASS) if required else REPORTED
-    return Result(name, verdict, msg, float(figure), shown, unit, dict(figures or {}))
+    return CriterionResult(name, verdict, msg, float(figure), shown, unit, dict(figures or {}))
 
 
 def report(name: str, message: str, *, figure: float | None = None, unit: str = "",
-           figures: Mapping[str, Any] | None = None, verdict: str = REPORTED) -> Result:
+           figures: Mapping[str, Any] | None = None, verdict: str = REPORTED) -> CriterionResult:
     """A result without a threshold: only reported, or a plain ``PASS``/``FAIL`` (``verdict``)."""
-    return Result(name, verdict, message, None if figure is None else float(figure), None, unit,
+    return CriterionResult(name, verdict, message, None if figure is None else float(figure), None, unit,
                   dict(figures or {}))
 
 
-def wrap_quarter_turn(angle: float) -> float:
-    """|angle| modulo the cube's 90° symmetry, in [0, π/4]."""
-    a = math.fmod(abs(angle), math.pi / 2)
-    return min(a, math.pi / 2 - a)
-
-
 # --- the CSV's facts, computed once and shared by the criteria --------------------------------------
-
-
-class GripperEvent(NamedTuple):
-    """One change of the gripper column: the line whose value differs from the line before."""
-
-    line: int
-    state: int  #: 1 closes, 0 opens
-
-    @property
-    def time(self) -> float:
-        """[s] from the first line."""
-        return self.line * DT
-
-    @property
-    def kind(self) -> str:
-        return "close" if self.state == 1 else "open"
 
 
 class Facts:
@@ -170,8 +148,7 @@ class Facts:
     @cached_property
     def events(self) -> list[GripperEvent]:
         """Every change of the gripper column, in order."""
-        g = self.C[:, 12]
-        return [GripperEvent(int(i), int(g[i])) for i in np.flatnonzero(np.diff(g) != 0) + 1]
+        return gripper_events(self.C)
 
     def first(self, kind: str, after: int = -1) -> GripperEvent | None:
         """The first ``"close"`` or ``"open"`` event after line ``after``."""
@@ -233,15 +210,13 @@ class Facts:
     def T_ec(self) -> NDArray[np.float64]:
         """The cube in {e} from the close on: where it was, centred along y_e by the closing fingers."""
         assert self.close is not None
-        T_ec = se3_inv(self.pose(self.close)) @ self.cube_start
-        T_ec[1, 3] = 0.0
-        return T_ec
+        return cube_in_gripper(self.pose(self.close), self.cube_start)
 
     @cached_property
     def carried(self) -> NDArray[np.float64]:
         """T_sc of the rigidly carried cube from the close to the open (inclusive)."""
         assert self.close is not None and self.open is not None
-        return self.poses_of(self.close, self.open + 1) @ self.T_ec
+        return carried_cube(self.poses_of(self.close, self.open + 1), self.T_ec)
 
     def held_lines(self, line: int) -> int:
         """How many lines from ``line`` on keep the gripper value of ``line``."""
@@ -250,7 +225,7 @@ class Facts:
         return int(changed[0]) if len(changed) else len(g)
 
 
-Criterion = Callable[[Facts], "Result | None"]
+Criterion = Callable[[Facts], "CriterionResult | None"]
 
 
 # --- the verdict ---------------------------------------------------------------------------------
@@ -279,7 +254,7 @@ class Verdict:
     ``figures`` every named figure (the CSV's facts and each criterion's).
     """
 
-    results: list[Result] = field(default_factory=list)
+    results: list[CriterionResult] = field(default_factory=list)
     figures: dict[str, Any] = field(default_factory=dict)
     rules: str = "project"
     summary_of: Callable[[Verdict], str] | None = None
@@ -293,7 +268,7 @@ class Verdict:
     def problems(self) -> list[str]:
         return [r.message for r in self.results if r.failed]
 
-    def result(self, name: str) -> Result | None:
+    def result(self, name: str) -> CriterionResult | None:
         """The result of the criterion ``name`` (None if it did not apply)."""
         return next((r for r in self.results if r.name == name), None)
 

@@ -19,9 +19,10 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from ..gripper import infer_cube_poses
 from ..lie import se3_inv
-from ..youbot import CUBE_SIZE, FINGER_LENGTH, end_effector_poses
-from .core import Facts, Result, judge, report
+from ..youbot import CUBE_SIZE, FINGER_LENGTH
+from .core import CriterionResult, Facts, judge, report
 from .criteria import SCENE6_LIMITS, closing_axis_off_faces, released_position, released_yaw, to_mm
 
 __all__ = ["between_fingers_y", "between_fingers_x", "finger_overlap", "grasp_pose", "put_down_position",
@@ -39,7 +40,7 @@ def _cube_in_e(f: Facts) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     return T_ec[:3, 3], h
 
 
-def between_fingers_y(f: Facts) -> Result | None:
+def between_fingers_y(f: Facts) -> CriterionResult | None:
     if f.close is None:
         return None
     p, h = _cube_in_e(f)
@@ -50,7 +51,7 @@ def between_fingers_y(f: Facts) -> Result | None:
                  figures={"grasp_offset_ye_mm": to_mm(p[1])})
 
 
-def between_fingers_x(f: Facts) -> Result | None:
+def between_fingers_x(f: Facts) -> CriterionResult | None:
     if f.close is None:
         return None
     p, h = _cube_in_e(f)
@@ -59,7 +60,7 @@ def between_fingers_x(f: Facts) -> Result | None:
                  figures={"grasp_offset_xe_mm": to_mm(p[0])})
 
 
-def finger_overlap(f: Facts) -> Result | None:
+def finger_overlap(f: Facts) -> CriterionResult | None:
     if f.close is None:
         return None
     p, h = _cube_in_e(f)
@@ -70,7 +71,7 @@ def finger_overlap(f: Facts) -> Result | None:
                  figures={"grasp_offset_ze_mm": to_mm(p[2]), "finger_overlap_mm": to_mm(overlap)})
 
 
-def grasp_pose(f: Facts) -> Result | None:
+def grasp_pose(f: Facts) -> CriterionResult | None:
     """Reported: {e} at the close against the cube's start (horizontal offset, height, approach, faces)."""
     if f.close is None:
         return None
@@ -88,15 +89,15 @@ def grasp_pose(f: Facts) -> Result | None:
                            "grasp_axis_deg": faces})
 
 
-def put_down_position(f: Facts) -> Result | None:
+def put_down_position(f: Facts) -> CriterionResult | None:
     return released_position(f, "put_down_position", _S["put_down_position"], True)
 
 
-def put_down_yaw(f: Facts) -> Result | None:
+def put_down_yaw(f: Facts) -> CriterionResult | None:
     return released_yaw(f, "put_down_yaw", _S["put_down_yaw"], True)
 
 
-def put_down_pose(f: Facts) -> Result | None:
+def put_down_pose(f: Facts) -> CriterionResult | None:
     """Reported: where the cube would be put (carried from the task's start), and what the CSV alone implies."""
     if f.open is None:
         return None
@@ -122,29 +123,14 @@ def _xytheta(T: NDArray[np.float64]) -> list[float]:
 def cube_poses_from_csv(configs: NDArray[np.float64]) -> tuple[list[float], list[float]] | None:
     """The cube poses a CSV implies, knowing nothing of the task: ``(x, y, θ)`` where it is taken and put.
 
-    The cube is where {e} is when the gripper first closes (its centre under {e}, square-on to the
-    closing axis y_e) and rides rigidly to where {e} is when it next opens.  θ is modulo 90° (the
-    cube's symmetry), in (-π/4, π/4].  None when the gripper does not close and then open.
+    ``gripper.infer_cube_poses``, the reading ``grade`` makes too: the cube is taken under {e} at
+    the first close (θ the yaw of the closing axis y_e, modulo 90°, in (-π/4, π/4]) and rides rigidly
+    to the next open.  None when the gripper does not close and then open.
 
     Example Input: ``cube_poses_from_csv(read_csv("results/best/youbot.csv"))``
     Output: ``([1.000, 0.000, 0.000], [0.000, -1.000, 0.000])`` (to about 1 mm; -π/2 ≡ 0 mod 90°)
     """
-    C = np.asarray(configs, dtype=float)
-    g = C[:, 12]
-    changes = np.flatnonzero(np.diff(g) != 0) + 1
-    closes = [int(i) for i in changes if g[i] == 1]
-    if not closes:
+    found = infer_cube_poses(configs)
+    if found is None or found.put is None:
         return None
-    opens = [int(i) for i in changes if g[i] == 0 and i > closes[0]]
-    if not opens:
-        return None
-    Te, To = end_effector_poses(C[[closes[0], opens[0]]])
-
-    def pose(T: NDArray[np.float64]) -> list[float]:
-        ye = T[:3, 1]
-        theta = math.atan2(ye[1], ye[0]) - math.pi / 2  # the cube's y axis along the closing axis
-        theta = math.remainder(theta, math.pi / 2)
-        return [float(T[0, 3]), float(T[1, 3]), theta if theta > -math.pi / 4 else theta + math.pi / 2]
-
-    return pose(Te), pose(To)
-
+    return list(found.taken), list(found.put)

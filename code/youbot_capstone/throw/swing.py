@@ -5,7 +5,7 @@ throws it at ``[throw] target``.  The throw phase is planned in *configuration s
 
 1. **wind-up**: a quintic move from the lift's end to the wind-up configuration — the chassis
    turned toward the target (and driven along the line to it when the target is nearer or farther
-   than the swing reaches), the arm leaning back (``WINDUP_POSTURE``) — then ``HOLD`` s of stillness;
+   than the swing reaches), the arm leaning back (``WINDUP_POSTURE``) — then ``WINDUP_HOLD`` s of stillness;
 2. **swing**: J2 swings the arm forward while the chassis drives forward along its x axis, both with
    the speed profile ``swing_profile`` (sin² ramp-up, cruise, cos² ramp-down) scaled by ONE speed
    parameter ``s``;
@@ -36,8 +36,10 @@ import numpy as np
 import numpy.typing as npt
 from numpy.typing import NDArray
 
+from ..ballistics import GRAVITY, ballistic_landing
+from ..inverse_kinematics import planar_arm_ik
 from ..next_state import next_state_floats
-from ..youbot import ARM_BASE_X, CUBE_SIZE, DT, GRIPPER_LINES, F, end_effector_poses, jacobian
+from ..youbot import ARM_BASE_X, DT, F_PINV, GRIPPER_LINES, end_effector_poses, jacobian, lines_for
 
 __all__ = [
     "WINDUP_POSTURE",
@@ -62,8 +64,6 @@ __all__ = [
     "planned_rates",
 ]
 
-GRAVITY = 9.81  # [m/s²] the replay's gravity, pointing down (-z)
-
 #: Arm posture (J1..J5) at the end of the wind-up: the arm leans back, nearly straight, so J2 swings
 #: {e} forward and up.  J3 = J4 = -0.3 stays 0.1 rad inside the default ≤ -0.2 limit; J2 = 1.1
 #: leaves 0.1 rad to its 1.2 limit.  The capsule model gives 27.5 mm of clearance throughout.
@@ -78,7 +78,7 @@ RAMP_UP = 0.3  # [s] sin² ramp from rest to the cruise speed
 CRUISE = 0.2  # [s] constant speed
 RELEASE_AFTER = 0.1  # [s] into the cruise, the gripper column goes to 0 (mid-cruise: {e} not accelerating)
 RAMP_DOWN = 0.3  # [s] cos² ramp back to rest
-HOLD = 0.3  # [s] still at the wind-up before the swing (the cube settles in the fingers)
+WINDUP_HOLD = 0.3  # [s] still at the wind-up before the swing (the cube settles in the fingers)
 STOP_LINES = GRIPPER_LINES  # lines still after the swing: the gripper finishes opening
 #: Wind-up speeds: peak chassis speed [m/s], chassis turn rate [rad/s], arm joint rate [rad/s] of
 #: the quintic move, and its shortest duration [s].  Slow, because the cube creeps in the fingers
@@ -163,13 +163,12 @@ def _line_factor(i: int) -> float:
     return (swing_profile(t0) + 4.0 * swing_profile(t0 + DT / 2) + swing_profile(t0 + DT)) / 6.0
 
 
-SWING_LINES = round((RAMP_UP + CRUISE + RAMP_DOWN) / DT)  # lines of the whole swing
-RELEASE_LINE = round((RAMP_UP + RELEASE_AFTER) / DT)  # swing line at which the gripper column is 0
+SWING_LINES = lines_for(RAMP_UP + CRUISE + RAMP_DOWN)  # lines of the whole swing
+RELEASE_LINE = lines_for(RAMP_UP + RELEASE_AFTER)  # swing line at which the gripper column is 0
 
 
 # --- chassis motion by odometry ----------------------------------------------------------------
 
-_F_PINV = np.linalg.pinv(F)  # F is 3×4 of full row rank: F F⁺ = I, so F⁺ realises any body twist
 
 
 def chassis_step(q: npt.ArrayLike, q_next: npt.ArrayLike) -> list[float]:
@@ -194,7 +193,7 @@ def chassis_step(q: npt.ArrayLike, q_next: npt.ArrayLike) -> list[float]:
         det = (sw * sw + (1.0 - cw) ** 2) / (wz * wz)
         vx = (sw * bx + (1.0 - cw) * by) / wz / det
         vy = (-(1.0 - cw) * bx + sw * by) / wz / det
-    return (_F_PINV @ np.array([wz, vx, vy])).tolist()
+    return (F_PINV @ np.array([wz, vx, vy])).tolist()
 
 
 def _quintic(tau: float) -> float:
@@ -211,7 +210,7 @@ def windup_lines(start: npt.ArrayLike, pose0: npt.ArrayLike, posture: npt.ArrayL
     turn = abs(pose0[0] - start[0])
     arm = float(np.abs(np.asarray(posture, dtype=float) - start[3:8]).max())
     t = max(WINDUP_MIN_TIME, 1.875 * max(dist / v, turn / w, arm / a))
-    return math.ceil(round(t / DT, 9))
+    return lines_for(t)
 
 
 def windup_configs(
@@ -244,7 +243,7 @@ def swing_configs(start: npt.ArrayLike, speed: float) -> list[list[float]]:
     """
     cfg = [float(v) for v in np.asarray(start, dtype=float)[:12]]
     rates = np.asarray(SWING_JOINT_RATES) * speed
-    wheel = (_F_PINV @ np.array([0.0, SWING_CHASSIS_SPEED * speed, 0.0])).tolist()
+    wheel = (F_PINV @ np.array([0.0, SWING_CHASSIS_SPEED * speed, 0.0])).tolist()
     out = []
     for i in range(SWING_LINES):
         f = _line_factor(i)
@@ -343,7 +342,7 @@ def plan_throw_configs(
     pose0 = np.asarray(swing_start, dtype=float)
     n_w = windup_lines(lift_end, pose0)
     wind = windup_configs(lift_end, pose0, n_w)
-    hold = [wind[-1]] * round(HOLD / DT)
+    hold = [wind[-1]] * lines_for(WINDUP_HOLD)
     swing = swing_configs(wind[-1], float(speed))
     stop = [swing[-1]] * STOP_LINES
     lines = wind + hold + swing + stop
@@ -387,8 +386,6 @@ def lift_end_config(T_standoff: npt.ArrayLike, radius: float, pitch: float) -> N
     Ry = np.array([[ca, 0.0, sa], [0.0, 1.0, 0.0], [-sa, 0.0, ca]])
     R5 = Ry @ Rz_m @ T[:3, :3]
     theta5 = math.atan2(R5[1, 0], R5[0, 0])
-    from ..planning import planar_arm_ik  # (planning imports the task module; keep this module light)
-
     arm = planar_arm_ik(radius, float(T[2, 3]), pitch)
     if arm is None:
         return None
@@ -429,21 +426,6 @@ def planned_rates(
 
 
 # --- ballistics --------------------------------------------------------------------------------
-
-
-def ballistic_landing(p: npt.ArrayLike, v: npt.ArrayLike, height: float = CUBE_SIZE / 2) -> NDArray[np.float64]:
-    """Where a point at ``p`` moving at ``v`` (world, z up) comes down to ``height`` under gravity.
-
-    ``z(t) = p_z + v_z t - g t²/2`` reaches ``height`` at the later root; returns (x, y) there.
-
-    Example Input: ``ballistic_landing([0, 0, 0.515], [1, 0, 0])``
-    Output: ``[0.3161, 0]`` (a 0.49 m fall takes 0.316 s)
-    """
-    p = np.asarray(p, dtype=float)
-    v = np.asarray(v, dtype=float)
-    drop = p[2] - height
-    t = (v[2] + math.sqrt(max(0.0, v[2] * v[2] + 2.0 * GRAVITY * drop))) / GRAVITY
-    return p[:2] + v[:2] * t
 
 
 def predicted_landing(configs: npt.ArrayLike, release: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
