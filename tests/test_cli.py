@@ -184,14 +184,16 @@ def test_rename_failure_midway_is_rolled_back(tmp_path, monkeypatch):
 
 def test_write_files_is_all_or_nothing(tmp_path, monkeypatch):
     (tmp_path / "a").write_bytes(b"old a")
-    real_stage = outputs._stage
+    from youbot_capstone import files
+
+    real_stage = files._stage
 
     def stage(folder, name, data):
         if name == "b":
             raise OSError(28, "No space left on device")
         return real_stage(folder, name, data)
 
-    monkeypatch.setattr(outputs, "_stage", stage)
+    monkeypatch.setattr(files, "_stage", stage)
     with pytest.raises(OSError):
         outputs.write_files(tmp_path, {"a": b"new a", "b": b"new b"})
     assert (tmp_path / "a").read_bytes() == b"old a"

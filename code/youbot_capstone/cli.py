@@ -13,6 +13,7 @@ import argparse
 import contextlib
 import json
 import os
+import re
 import shlex
 import sys
 import textwrap
@@ -26,6 +27,12 @@ from .errors import UserError, folder_problem, is_dir, safe_text
 
 EXIT_OK, EXIT_WRONG, EXIT_USAGE = 0, 1, 2
 MAX_JOBS = 256  # sweep worker processes: more than any machine here has cores, fewer than a fork bomb
+#: An argument argparse must take as a value, not an option, although it starts with "-": a negative
+#: number in any notation Python's float() reads (-1, -.5, -1e-3, -inf, -nan), or a list of them
+#: separated by commas or semicolons (``--tse-initial -1e-3,0,1,0``).  argparse's own pattern knows
+#: only -1 and -0.5.
+_NUMBER = r"(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|inf(?:inity)?|nan"
+NEGATIVE_NUMBER = re.compile(rf"^-(?:{_NUMBER})(?:[,;\s]+[+-]?(?:{_NUMBER}))*[,;]?$", re.IGNORECASE)
 
 
 class UsageError(UserError):
@@ -45,6 +52,7 @@ class _Parser(argparse.ArgumentParser):
                  **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self._add_arguments = add_arguments
+        self._negative_number_matcher = NEGATIVE_NUMBER  # -1e-3 and -inf are values (no option looks so)
 
     def parse_known_args(self, args: Any = None, namespace: Any = None) -> Any:  # type: ignore[override]
         if self._add_arguments is not None:
@@ -105,6 +113,18 @@ def _display(path: Path) -> str:
         return str(absolute)
 
 
+#: The files ``run`` writes into its folder (``outputs.render_outputs``'s names).
+RUN_FILES = ("youbot.csv", "Xerr.csv", "Xerr.pdf", "Xerr.png", "log.txt", "README.txt")
+
+
+def _check_outputs(folder: Path, names: Sequence[str], inputs: dict[str, Any], option: str = "--out") -> None:
+    """Each output ``folder/name`` can be written and is none of ``inputs`` (``files.output_target``)."""
+    from .files import output_target
+
+    for name in names:
+        output_target(folder / name, option, inputs=inputs)
+
+
 def _check_dir(path: Path) -> None:
     """Fail early (before any work) if ``path`` cannot become an output folder; creates nothing."""
     problem = folder_problem(path)
@@ -130,7 +150,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from .outputs import render_outputs, write_files
     from .plot_process import PlotProcess
     from .simulation import simulate
-    from .task import TaskError, load_task
+    from .task import TaskError, load_task, task_path
 
     try:
         task = load_task(args.task)
@@ -139,7 +159,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     try:
         out = _output_dir(args.task, args.out)
         _check_dir(out)
-    except UsageError as exc:
+        _check_outputs(out, RUN_FILES, {"the task file": task_path(args.task)})
+    except UserError as exc:
         return _fail(str(exc))
     say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
     command = "youbot-capstone run " + " ".join(shlex.quote(a) for a in args.argv)
@@ -161,18 +182,15 @@ def cmd_run(args: argparse.Namespace) -> int:
         files = render_outputs(result, verdict, command=command, folder=_display(out), physics=physics, csv=csv,
                                plotter=plotter)
     try:
-        _prepare_dir(out)
-        paths = write_files(out, files)
-    except UsageError as exc:
+        paths = write_files(out, files, "--out")  # creates DIR (removed again if writing fails)
+    except UserError as exc:  # files.OutputError: every OSError of writing, naming --out
         return _fail(str(exc))
-    except OSError as exc:
-        return _fail(f"output folder {out}: cannot write: {exc.strerror or exc}")
     say(
         f"  {len(result.configs)} lines; control loop {result.elapsed * 1e3:.0f} ms "
         f"({result.elapsed / max(1, len(result.reference) - 1) * 1e6:.1f} µs per step); "
         f"simulation {t_sim:.2f} s"
     )
-    say(f"  wrote {', '.join(p.name for p in paths)} to {safe_text(out)}")
+    say(f"  wrote {', '.join(safe_text(p.name) for p in paths)} to {safe_text(out)}")
     say(verdict.summary())
     say("Done.")
     return EXIT_OK if verdict.ok else EXIT_WRONG
@@ -318,18 +336,33 @@ exit status: 0 every task succeeded, 1 some failed, 2 bad input (or an unreachab
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from .sweep import run_sweep
+    from .feasibility import MAX_OBSTACLES
+    from .sweep import MAX_SEED, MAX_TASKS, SchedulerError, SweepOptions, parse_address, run_sweep
 
-    if args.n < 1:
-        return _fail("N: must be a positive number of tasks")
+    # every option first (nothing created, nothing connected), then the scheduler, then --out
+    if not 1 <= args.n <= MAX_TASKS:
+        return _fail(f"N: must be a number of tasks from 1 to {MAX_TASKS:,}")
     if args.seed < 0:
         return _fail("--seed: must be >= 0")
+    if args.seed > MAX_SEED:
+        return _fail(f"--seed: must be at most {MAX_SEED} (2**63 - 1)")
     if not 1 <= args.jobs <= MAX_JOBS:
         return _fail(f"--jobs: must be from 1 to {MAX_JOBS}")
+    if not 0 <= args.obstacles <= MAX_OBSTACLES:
+        return _fail(f"--obstacles: must be from 0 to {MAX_OBSTACLES}")
+    if args.engine != "mujoco" and not (args.physics or args.throw):
+        return _fail(f"--engine: {args.engine} replays only with --physics (add --physics, or drop --engine)")
     if args.obstacles and args.physics and args.engine != "mujoco":
         return _fail("--engine: bullet does not model obstacles yet; use --engine mujoco with --obstacles")
     if args.throw and args.engine != "mujoco":
         return _fail("--engine: throw tasks are replayed in MuJoCo only; drop --engine with --throw")
+    if args.out is not None and not args.out.strip():
+        return _fail("--out: the folder name is empty (write --out . for the current folder)")
+    if args.scheduler is not None:
+        try:
+            parse_address(args.scheduler)
+        except SchedulerError as exc:
+            return _fail(str(exc))
     if args.physics or args.throw:
         from .physics.bullet import import_pybullet
         from .physics.scene import MissingSimDependency, import_mujoco
@@ -340,23 +373,6 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                 import_pybullet()
         except MissingSimDependency as exc:
             return _fail(str(exc))
-    if args.out is not None and not args.out.strip():
-        return _fail("--out: the folder name is empty (write --out . for the current folder)")
-    if args.scheduler is not None:
-        from .sweep import SchedulerError, connect
-
-        try:  # reach the scheduler before any work (and before creating --out)
-            connect(args.scheduler).close()
-        except SchedulerError as exc:
-            return _fail(str(exc))
-    out = Path(args.out) if args.out else None
-    if out is not None:
-        try:
-            _prepare_dir(out)
-        except UsageError as exc:
-            return _fail(str(exc))
-    if args.obstacles < 0:
-        return _fail("--obstacles: must be >= 0")
     if args.obstacles:
         from .obstacles.planner import MissingPlanDependency, import_ompl
 
@@ -364,15 +380,36 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             import_ompl()
         except MissingPlanDependency as exc:
             return _fail(str(exc))
-    from .sweep import SchedulerError, SweepOptions
+    out = Path(args.out) if args.out else None
+    if out is not None:
+        try:
+            _check_dir(out)
+            _check_outputs(out, ("sweep.txt", "tasks.jsonl"), {})
+        except UserError as exc:
+            return _fail(str(exc))
+    if args.scheduler is not None:
+        from .sweep import connect
 
+        try:  # reach the scheduler before any work (and before creating --out)
+            connect(args.scheduler).close()
+        except SchedulerError as exc:
+            return _fail(str(exc))
+    from .files import make_parents, remove_created
+
+    created = []
     try:
-        return run_sweep(args.n, seed=args.seed, jobs=args.jobs, out=out, progress=not args.quiet,
-                         scheduler=args.scheduler,
-                         options=SweepOptions(physics=args.physics or args.throw, obstacles=args.obstacles,
-                                              throw=args.throw, engine=args.engine))
+        if out is not None:
+            created = make_parents(out, "--out")
+        status = run_sweep(args.n, seed=args.seed, jobs=args.jobs, out=out, progress=not args.quiet,
+                           scheduler=args.scheduler,
+                           options=SweepOptions(physics=args.physics or args.throw, obstacles=args.obstacles,
+                                                throw=args.throw, engine=args.engine))
+        created = []
+        return status
     except SchedulerError as exc:
         return _fail(str(exc))
+    finally:
+        remove_created(created)  # a sweep that ended early leaves no folder it made
 
 
 # --- milestones ----------------------------------------------------------------------------------
@@ -399,15 +436,22 @@ exit status: 0 written, 2 bad input
 """
 
 
-def _write_one(path: Path, text: str) -> None:
-    from .outputs import write_files
+def _check_one(out: str, inputs: dict[str, Any] | None = None) -> None:
+    """Before any work: FILE (``--out``) can be written, and is none of ``inputs``."""
+    from .files import output_target
 
-    if path.name in ("", ".", "..") or path.is_dir():
-        raise UsageError(f"--out: {path} is a folder, not a file name")
-    parent = path.parent
-    _check_dir(parent)
-    _prepare_dir(parent)
-    write_files(parent, {path.name: text.encode()})
+    if is_dir(Path(out)):
+        raise UsageError(f"--out: {out} is a folder, not a file name")
+    output_target(out, "--out", inputs=inputs)
+
+
+def _write_one(out: str, text: str, inputs: dict[str, Any] | None = None) -> None:
+    """Write FILE through ``files.write_bytes``: atomically, missing folders created (and removed
+    again if writing fails), a device or FIFO written in place; ``OutputError`` naming --out."""
+    from .files import write_bytes
+
+    _check_one(out, inputs)
+    write_bytes(out, text.encode(), "--out", inputs=inputs)
 
 
 def cmd_drive(args: argparse.Namespace) -> int:
@@ -426,6 +470,12 @@ def cmd_drive(args: argparse.Namespace) -> int:
         return _fail("--seconds: must be more than 0 and at most 600")
     if args.max_speed is not None and not (math.isfinite(args.max_speed) and args.max_speed > 0):
         return _fail("--max-speed: must be a positive number of rad/s")
+    try:
+        _check_one(args.out)
+    except UserError as exc:
+        return _fail(str(exc))
+    if round(args.seconds / 0.01) < 1:  # one line is no motion: check and replay refuse it
+        return _fail("--seconds: at least 0.01 (one step of 0.01 s, two CSV lines)")
     start = np.zeros(12) if args.start is None else np.array(args.start, dtype=float)
     if len(start) not in (12, 13):
         return _fail(f"--start: needs 12 or 13 values (φ, x, y, J1..J5, W1..W4[, gripper]), got {len(start)}")
@@ -437,13 +487,11 @@ def cmd_drive(args: argparse.Namespace) -> int:
         return _fail("--start: 12 (or 13) finite values of at most 1e3")
     rows = drive(start, controls, args.seconds, args.max_speed)
     try:
-        _write_one(Path(args.out), drive_text(rows))
-    except UsageError as exc:
+        _write_one(args.out, drive_text(rows))
+    except UserError as exc:
         return _fail(str(exc))
-    except OSError as exc:
-        return _fail(f"--out: cannot write {args.out}: {exc.strerror or exc}")
     phi, x, y = rows[-1, :3]
-    print(f"wrote {len(rows)} lines to {args.out}")
+    print(f"wrote {len(rows)} lines to {safe_text(args.out)}")
     print(f"chassis final (φ, x, y) = ({phi:.4f} rad, {x:.4f} m, {y:.4f} m)")
     return EXIT_OK
 
@@ -451,22 +499,21 @@ def cmd_drive(args: argparse.Namespace) -> int:
 def cmd_reference(args: argparse.Namespace) -> int:
     from .milestones import reference_text
     from .simulation import reference_of
-    from .task import TaskError, load_task, task_path
+    from .task import load_task, task_path
 
+    if args.out is not None and not args.out.strip():
+        return _fail("--out: the file name is empty")
+    out = args.out if args.out is not None else str(task_path(args.task).parent / "reference.csv")
+    inputs = {"the task file": task_path(args.task)}
     try:
         task = load_task(args.task)
+        _check_one(out, inputs)
         reference = reference_of(task)
-    except TaskError as exc:
+        _write_one(out, reference_text(reference), inputs)
+    except UserError as exc:
         return _fail(str(exc))
-    out = Path(args.out) if args.out else task_path(args.task).parent / "reference.csv"
-    try:
-        _write_one(out, reference_text(reference))
-    except UsageError as exc:
-        return _fail(str(exc))
-    except OSError as exc:
-        return _fail(f"--out: cannot write {out}: {exc.strerror or exc}")
     print(f"wrote {len(reference)} reference rows ({(len(reference) - 1) * 0.01 / task.k:.2f} s, k = {task.k}) "
-          f"to {out}")
+          f"to {safe_text(out)}")
     return EXIT_OK
 
 

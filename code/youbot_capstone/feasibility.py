@@ -7,7 +7,10 @@ multiply to, which no single key's range can bound:
 
 * a run simulates ``k × lines`` control steps (``lines`` = the reference's CSV lines): at most
   ``MAX_CONTROL_STEPS`` (about 1.5 KiB of memory each, so about 1.5 GiB at the bound);
-* a replay takes ``lines × substeps`` physics steps: at most ``MAX_REPLAY_STEPS``.
+* a replay takes ``lines × substeps`` physics steps: at most ``MAX_REPLAY_STEPS`` (``replay
+  --margins`` counts all its replays, ``MARGIN_REPLAYS`` of them, against it);
+* a task holds at most ``MAX_OBSTACLES`` obstacles, and its planner at most ``MAX_ITERATIONS``
+  iterations and ``MAX_PLANNER_WORK`` obstacle-iterations (each iteration checks every obstacle).
 
 Every refusal is a ``TaskError`` (or, for the planned length, ``PlanningError``) naming the field.
 """
@@ -23,8 +26,9 @@ from .youbot import end_effector_pose
 if TYPE_CHECKING:
     from .task import Task
 
-__all__ = ["check_feasible", "check_control_work", "check_replay_work", "MIN_E_HEIGHT",
-           "MAX_CONTROL_STEPS", "MAX_REPLAY_STEPS", "MAX_LINES"]
+__all__ = ["check_feasible", "check_control_work", "check_replay_work", "check_planner_work", "MIN_E_HEIGHT",
+           "MAX_CONTROL_STEPS", "MAX_REPLAY_STEPS", "MAX_LINES", "MAX_OBSTACLES", "MAX_ITERATIONS",
+           "MAX_PLANNER_WORK", "MARGIN_REPLAYS"]
 
 #: {e} may not start below this height [m]: the fingers reach 3.5 cm behind {e} and the gripper
 #: body more, so an {e} under 2 cm would put the gripper into the floor.
@@ -37,6 +41,20 @@ MAX_CONTROL_STEPS = 1_000_000
 #: Physics steps (CSV lines × steps per line) a replay may take: MAX_LINES lines at the default
 #: 2 ms step (5 a line), or 10,000 lines at the finest 0.1 ms.  ~25 µs each: under a minute.
 MAX_REPLAY_STEPS = 1_000_000
+#: Replays ``replay --margins`` runs at most (the nominal one, then bisections of the cube's start
+#: along two axes and of the friction): its work is this many times one replay's.
+MARGIN_REPLAYS = 40
+#: Obstacles a task (or ``sweep --obstacles``) may have.  A room holds a few to a few dozen; at 64
+#: placing them at random (every new one checked against the task, 200 tries each) takes ~2.5 s,
+#: and the distances of every CSV line to every obstacle stay a bounded amount of work.
+MAX_OBSTACLES = 64
+#: RRT-Connect iterations a transit may take.  The default 3,000 finds the paths here in tens to
+#: hundreds; an iteration costs ~45 µs per obstacle (measured: 5,000 iterations around a ring of 40
+#: cylinders, 9 s), so 10⁵ iterations is already minutes with a dozen obstacles.
+MAX_ITERATIONS = 100_000
+#: Iterations × obstacles a transit may take: ~45 s at the measured ~45 µs per obstacle-iteration
+#: (two transits a task).  3,000 iterations with 64 obstacles is 192,000.
+MAX_PLANNER_WORK = 1_000_000
 
 
 def check_feasible(task: Task) -> None:
@@ -64,10 +82,23 @@ def check_feasible(task: Task) -> None:
                     f"J{j + 1} = {th[j]:.4g} is outside its joint limits [{lo:.4g}, {hi:.4g}] "
                     f"(set [limits] J{j + 1} or limits.joint_limits = false)",
                 )
+    check_planner_work(len(task.obstacles), task.planner_iterations)
     if task.obstacles:  # the cube's start and goal free, the robot's start clear of every obstacle
         from .obstacles.geometry import check_obstacle_task
 
         check_obstacle_task(task.obstacles, task.clearance, task.cube_initial, task.cube_goal, task.robot_initial)
+
+
+def check_planner_work(obstacles: int, iterations: int) -> None:
+    """Refuse more than ``MAX_OBSTACLES`` obstacles, ``MAX_ITERATIONS`` iterations or ``MAX_PLANNER_WORK``
+    obstacle-iterations (``TaskError``), before any obstacle is placed or checked."""
+    if obstacles > MAX_OBSTACLES:
+        raise TaskError("obstacles", f"{obstacles:,} obstacles: more than {MAX_OBSTACLES}")
+    if iterations > MAX_ITERATIONS:
+        raise TaskError("planner.iterations", f"{iterations:,}: more than {MAX_ITERATIONS:,}")
+    if obstacles and iterations * obstacles > MAX_PLANNER_WORK:
+        raise TaskError("planner.iterations", f"{iterations:,} iterations × {obstacles} obstacles is "
+                        f"{iterations * obstacles:,}: more than {MAX_PLANNER_WORK:,} (fewer iterations or obstacles)")
 
 
 def check_control_work(lines: int, k: int) -> None:
@@ -84,9 +115,12 @@ def check_control_work(lines: int, k: int) -> None:
                             f"{MAX_CONTROL_STEPS:,} (lower k, trajectory.settle or the distances)", kind="too long")
 
 
-def check_replay_work(lines: int, substeps: int) -> str | None:
-    """None if a replay of ``lines`` CSV lines at ``substeps`` physics steps a line is allowed, else why not."""
-    if lines * substeps > MAX_REPLAY_STEPS:
-        return (f"{lines:,} lines × {substeps} physics steps a line is {lines * substeps:,} steps: more than "
+def check_replay_work(lines: int, substeps: int, replays: int = 1) -> str | None:
+    """None if ``replays`` replays of ``lines`` CSV lines at ``substeps`` physics steps a line are
+    allowed, else why not (``replay --margins`` asks for ``MARGIN_REPLAYS``)."""
+    total = lines * substeps * replays
+    if total > MAX_REPLAY_STEPS:
+        times = f" × {replays} replays (--margins)" if replays > 1 else ""
+        return (f"{lines:,} lines × {substeps} physics steps a line{times} is {total:,} steps: more than "
                 f"{MAX_REPLAY_STEPS:,} (replay a shorter CSV or use a coarser --timestep)")
     return None

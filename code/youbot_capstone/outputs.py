@@ -1,17 +1,15 @@
 """Everything ``run`` writes: youbot.csv, Xerr.csv, Xerr.pdf, log.txt, README.txt — atomically.
 
-All outputs are produced in memory first, then each is written to a temporary file in the output
-folder and renamed into place (``os.replace`` is atomic on POSIX and Windows).  A crash or Ctrl-C
+All outputs are produced in memory first, then written through ``files.write_files``: each to a
+temporary file in the output folder, then renamed into place (``os.replace`` is atomic on POSIX).  A crash or Ctrl-C
 therefore never leaves a half-written file, and until the renames the previous outputs are intact.
 The text outputs contain no timestamps or timings, so a fresh run reproduces them byte for byte.
 """
 
 from __future__ import annotations
 
-import contextlib
 import math
 import os
-import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,6 +23,7 @@ from .check import Verdict
 from .csv_io import csv_text
 from .errors import safe_text
 from .feedback_control import gain_diagonal
+from .files import write_files as write_all
 from .lie import rotation_angle
 from .manipulability import ACTIVE_BELOW, ELBOW_AREA, elbow_manipulability
 from .planning import CONVERGED
@@ -361,82 +360,8 @@ def render_outputs(result: Result, verdict: Verdict, *, command: str, folder: st
             LOG_NAME: log_bytes, README_NAME: readme_bytes}
 
 
-def _stage(folder: Path, name: str, data: bytes) -> str:
-    """Write ``data`` to a new temporary file in ``folder`` (mode as for a normal file); its path."""
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; outputs are ordinary files
-    except BaseException:
-        _remove(tmp)
-        raise
-    return tmp
-
-
-def write_files(out_dir: str | os.PathLike[str], files: Mapping[str, bytes]) -> list[Path]:
-    """Write several files all-or-nothing: all temporaries first, then all renames.
-
-    Before the renames every target is checked (no folder in the way); if a rename still fails, the
-    files already replaced are restored from hard-link backups taken just before.  So on any error
-    (disk full, a folder in the way, Ctrl-C) the folder holds what it held before.
-    """
-    out = Path(out_dir)
-    staged: list[tuple[str, Path]] = []
-    backups: list[tuple[str | None, Path]] = []
-    done: list[Path] = []
-    try:
-        for name, data in files.items():
-            staged.append((_stage(out, name, data), out / name))
-        for _, final in staged:
-            if final.is_dir():
-                raise IsADirectoryError(21, "Is a directory", str(final))
-        for _, final in staged:
-            backups.append((_backup(final), final))
-        for tmp, final in staged:
-            os.replace(tmp, final)
-            done.append(final)
-        return done
-    except BaseException:
-        for (backup, final) in backups:
-            if final in done:
-                if backup is None:
-                    final.unlink(missing_ok=True)
-                else:
-                    os.replace(backup, final)
-        raise
-    finally:
-        # Each removal on its own: one that fails (a folder turned append-only under us) must not
-        # keep the others, nor hide the error being raised.  The CLI refuses append-only folders
-        # before any work (errors.folder_problem), since no temporary could be removed there.
-        for tmp, _ in staged:
-            _remove(tmp)
-        for backup, _ in backups:
-            if backup is not None:
-                _remove(backup)
-
-
-def _remove(path: str) -> None:
-    """Remove a temporary; if the folder forbids it, it stays (nothing else can be done)."""
-    with contextlib.suppress(OSError):
-        os.unlink(path)
-
-
-def _backup(path: Path) -> str | None:
-    """A hard link (or, where links are not allowed, a copy) of ``path`` beside it; None if absent."""
-    if not path.exists():
-        return None
-    fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".bak")
-    os.close(fd)
-    os.unlink(name)
-    try:
-        os.link(path, name)
-    except OSError:
-        import shutil
-
-        shutil.copy2(path, name)
-    return name
+def write_files(out_dir: str | os.PathLike[str], files: Mapping[str, bytes], option: str = "--out") -> list[Path]:
+    """Write several files into ``out_dir`` all-or-nothing (``files.write_files``: all temporaries
+    first, then all renames, the replaced files restored if one fails; never over a device or an
+    input).  Every ``OSError`` is raised as ``files.OutputError`` naming ``option``."""
+    return write_all(out_dir, files, option)

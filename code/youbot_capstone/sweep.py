@@ -29,8 +29,12 @@ import gc
 import json
 import math
 import os
+import re
+import socket
+import struct
 import sys
 import time
+from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
@@ -39,6 +43,7 @@ from typing import Any
 
 import numpy as np
 
+from . import files
 from .task import dumps_toml, parse_task
 
 __all__ = [
@@ -52,6 +57,9 @@ __all__ = [
     "task_toml",
     "SchedulerError",
     "CLUSTER_HINT",
+    "parse_address",
+    "MAX_TASKS",
+    "MAX_SEED",
 ]
 
 ENVELOPE = {
@@ -62,8 +70,28 @@ ENVELOPE = {
 }
 
 CLUSTER_HINT = 'sweeps on a Dask cluster need the cluster extra: pip install -e ".[cluster]"'
-#: Seconds to wait for a Dask scheduler before giving up (the CLI promises an answer within 10 s).
+#: Seconds to wait for a Dask scheduler before giving up: the TCP connection and the scheduler's
+#: handshake together (``probe``), then the client's registration again at most this long, so an
+#: address that never answers ends within 2 × 5 s.
 CONNECT_TIMEOUT = 5.0
+#: Tasks a sweep may run: at 0.05-0.15 s a task, 10⁶ is a day of one core, and the summary keeps a
+#: few bytes a task (the indices seen); more is a typo.
+MAX_TASKS = 1_000_000
+#: The largest --seed: numpy's seed sequence takes any integer, but a task file names the seed and
+#: a 64-bit one is more than any sweep needs.
+MAX_SEED = 2**63 - 1
+#: Tasks in flight at once per worker (local processes or Dask workers): work is submitted as
+#: results come back, so memory does not grow with N (a list of N tasks of 10⁹ is gigabytes).
+IN_FLIGHT = 8
+#: The longest scheduler address [characters] (a host name has at most 253).
+MAX_ADDRESS = 300
+#: The schemes a scheduler address may have: tcp:// only (tls:// needs certificates, ucx:// a
+#: package this project does not install).
+SCHEMES = ("tcp",)
+#: The Dask scheduler's default port, when the address names none.
+DASK_PORT = 8786
+#: The largest handshake a scheduler sends [bytes] (it is a small dict, ~100 bytes).
+MAX_HANDSHAKE = 1 << 16
 #: Failures printed in full after the summary (all of them are saved with --out).
 PRINTED_FAILURES = 20
 #: The garbage collector's thresholds while tasks run: a control loop allocates about a container a
@@ -329,7 +357,11 @@ def _tuned_gc() -> Iterator[None]:
         gc.unfreeze()
 
 
-def _local(work: list[tuple[int, int, SweepOptions]], jobs: int) -> Iterator[SweepOutcome]:
+def _run_chunk(chunk: list[tuple[int, int, SweepOptions]]) -> list[SweepOutcome]:
+    return [run_one(w) for w in chunk]
+
+
+def _local(work: Iterable[tuple[int, int, SweepOptions]], jobs: int, n: int) -> Iterator[SweepOutcome]:
     if jobs <= 1:
         with _tuned_gc():
             for w in work:
@@ -337,42 +369,170 @@ def _local(work: list[tuple[int, int, SweepOptions]], jobs: int) -> Iterator[Swe
         return
     # Chunks of a few tasks: each chunk is one round trip through the pool's pipes, and small chunks
     # keep every process busy to the end (a task takes 50-150 ms; 16-task chunks left up to 2 s of
-    # one worker's tail alone).
-    chunk = max(1, min(4, len(work) // (8 * jobs)))
+    # one worker's tail alone).  At most IN_FLIGHT chunks a worker are submitted at once, more as
+    # they finish (``pool.map`` would submit all N up front).
+    size = max(1, min(4, n // (8 * jobs)))
+    items = iter(work)
     with ProcessPoolExecutor(max_workers=jobs, initializer=_worker_start) as pool:
-        yield from pool.map(run_one, work, chunksize=chunk)
+        pending: deque[Any] = deque()
+
+        def submit() -> bool:
+            chunk = [w for _, w in zip(range(size), items)]
+            if chunk:
+                pending.append(pool.submit(_run_chunk, chunk))
+            return bool(chunk)
+
+        while len(pending) < IN_FLIGHT * jobs and submit():
+            pass
+        try:
+            while pending:
+                outcomes = pending.popleft().result()
+                submit()
+                yield from outcomes
+        finally:
+            for fut in pending:
+                fut.cancel()
+
+
+_HOST = re.compile(r"[A-Za-z0-9]([A-Za-z0-9.-]*[A-Za-z0-9])?|\[[0-9A-Fa-f:.]+\]")
+
+
+def parse_address(address: str) -> tuple[str, str, int]:
+    """``(scheme, host, port)`` of a scheduler address (``tcp://host:port``, ``host:port``, ``tcp://host``),
+    or ``SchedulerError`` naming what is wrong — before anything connects.
+
+    Example Input: ``parse_address("tcp://127.0.0.1:8786")``
+    Output: ``('tcp', '127.0.0.1', 8786)``
+    """
+    from .errors import safe_text
+
+    shown = safe_text(address, limit=80)
+    if len(address) > MAX_ADDRESS:
+        raise SchedulerError(f"--scheduler: the address is {len(address):,} characters long: more than {MAX_ADDRESS}")
+    if not address.strip():
+        raise SchedulerError("--scheduler: the address is empty (e.g. tcp://scheduler-host:8786)")
+    scheme, sep, rest = address.partition("://")
+    if not sep:
+        scheme, rest = "tcp", address
+    if scheme not in SCHEMES:
+        raise SchedulerError(f"--scheduler: {shown}: the protocol {safe_text(scheme, limit=20)}:// is not supported "
+                             f"(only {', '.join(s + '://' for s in SCHEMES)})")
+    host, port_text = rest, ""
+    if rest.startswith("["):  # [IPv6]:port
+        close = rest.find("]")
+        host, port_text = rest[: close + 1], rest[close + 1 :].removeprefix(":")
+        if close < 0 or (rest[close + 1 :] and not rest[close + 1 :].startswith(":")):
+            raise SchedulerError(f"--scheduler: {shown}: not tcp://host:port")
+    elif ":" in rest:
+        host, _, port_text = rest.rpartition(":")
+    if not host or not _HOST.fullmatch(host) or len(host) > 253:
+        raise SchedulerError(f"--scheduler: {shown}: no host name or address (e.g. tcp://scheduler-host:8786)")
+    if port_text == "" and ":" not in rest.removeprefix(host):
+        port = DASK_PORT
+    elif port_text.isascii() and port_text.isdigit() and 1 <= int(port_text) <= 65535:
+        port = int(port_text)
+    else:
+        raise SchedulerError(f"--scheduler: {shown}: the port must be a number from 1 to 65535")
+    return scheme, host.strip("[]"), port
+
+
+def probe(host: str, port: int, timeout: float = CONNECT_TIMEOUT, where: str | None = None) -> None:
+    """Connect and read the scheduler's handshake (a Dask server sends one at once), all within
+    ``timeout`` seconds; ``SchedulerError`` (one line) for no answer or an answer that is not Dask's.
+
+    Dask's own client bounds the connection but not this first read: a listener that accepts and
+    never answers (or answers HTTP, or one byte a second) would hold it forever."""
+    where = where or f"tcp://{host}:{port}"
+    deadline = time.monotonic() + timeout
+
+    def left() -> float:
+        remaining = deadline - time.monotonic()
+        if remaining <= 0:
+            raise TimeoutError
+        return remaining
+
+    def read(sock: socket.socket, n: int) -> bytes:
+        data = b""
+        while len(data) < n:
+            sock.settimeout(left())
+            chunk = sock.recv(n - len(data))
+            if not chunk:
+                raise SchedulerError(f"--scheduler: {where} closed the connection: not a Dask scheduler")
+            data += chunk
+        return data
+
+    try:
+        with socket.create_connection((host, port), timeout=timeout) as sock:
+            size = struct.unpack("<Q", read(sock, 8))[0]
+            if not 16 <= size <= MAX_HANDSHAKE:
+                raise SchedulerError(f"--scheduler: {where} answered, but not as a Dask scheduler does")
+            body = read(sock, size)
+            try:
+                from distributed.protocol.core import loads
+                from distributed.protocol.utils import unpack_frames
+
+                info = loads(unpack_frames(body), deserialize=False)
+            except Exception:
+                info = None
+            if not isinstance(info, dict) or "compression" not in info:
+                raise SchedulerError(f"--scheduler: {where} answered, but not as a Dask scheduler does")
+    except TimeoutError:
+        raise SchedulerError(f"--scheduler: no answer from a Dask scheduler at {where} within {timeout:g} s") \
+            from None
+    except OSError as exc:
+        raise SchedulerError(f"--scheduler: cannot reach the Dask scheduler at {where} "
+                             f"({exc.strerror or type(exc).__name__})") from None
 
 
 def connect(address: str, timeout: float = CONNECT_TIMEOUT) -> Any:
-    """A ``dask.distributed.Client`` on ``address`` (``tcp://host:port``), or ``SchedulerError``."""
+    """A ``dask.distributed.Client`` on ``address`` (``tcp://host:port``), or ``SchedulerError``.
+
+    The address is parsed first (``parse_address``), the scheduler's handshake read with a deadline
+    (``probe``), and only then is the client made: every failure is one line within 2 × ``timeout``.
+    """
+    scheme, host, port = parse_address(address)
     try:
         from distributed import Client
     except ImportError:
         raise SchedulerError(CLUSTER_HINT) from None
+    url = f"{scheme}://{f'[{host}]' if ':' in host else host}:{port}"
+    probe(host, port, timeout, url)
     try:
-        return Client(address, timeout=timeout, set_as_default=False)
-    except (OSError, TimeoutError, ValueError) as exc:
+        return Client(url, timeout=timeout, set_as_default=False)
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:
         reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise SchedulerError(f"--scheduler: cannot reach the Dask scheduler at {address} "
+        raise SchedulerError(f"--scheduler: cannot reach the Dask scheduler at {url} "
                              f"within {timeout:g} s ({reason[:120]})") from None
 
 
-def _dask(work: list[tuple[int, int, SweepOptions]], client: Any) -> Iterator[SweepOutcome]:
-    """Submit every task to the cluster and yield outcomes as they finish.
+def _dask(work: Iterable[tuple[int, int, SweepOptions]], client: Any) -> Iterator[SweepOutcome]:
+    """Submit the tasks to the cluster and yield outcomes as they finish.
 
-    Each task is a pure function of its argument (``pure=True`` keys it by its value), so a task
-    whose worker dies is simply recomputed elsewhere by the scheduler: nothing is lost, and
+    At most ``IN_FLIGHT`` tasks a worker thread are submitted at once, more as they finish.  Each
+    task is a pure function of its argument (``pure=True`` keys it by its value), so a task whose
+    worker dies is simply recomputed elsewhere by the scheduler: nothing is lost, and
     ``Summary.add`` ignores a second report of the same index.
     """
     from distributed import as_completed
 
-    futures = client.map(run_one, work, pure=True, retries=2)
+    items = iter(work)
+    threads = max(1, sum(client.nthreads().values()))
+    first = [client.submit(run_one, w, pure=True, retries=2) for _, w in zip(range(IN_FLIGHT * threads), items)]
+    queue = as_completed(first, loop=client.loop)
+    live = set(first)
     try:
-        for fut in as_completed(futures, loop=client.loop):
-            yield fut.result()
+        for fut in queue:
+            live.discard(fut)
+            outcome = fut.result()
             fut.release()
+            w = next(items, None)
+            if w is not None:
+                nxt = client.submit(run_one, w, pure=True, retries=2)
+                live.add(nxt)
+                queue.add(nxt)
+            yield outcome
     finally:
-        client.cancel(futures)
+        client.cancel(list(live))
 
 
 def _bar(done: int, total: int, failed: int, t0: float) -> str:
@@ -400,7 +560,9 @@ def run_sweep(n: int, *, seed: int = 0, jobs: int = 1, physics: bool = False, ou
     outcome as it arrives (in completion order), e.g. to watch a long sweep from a notebook.
     """
     opts = options or SweepOptions(physics=physics)
-    work = [(seed, i, opts) for i in range(n)]
+    if not 1 <= n <= MAX_TASKS:
+        raise ValueError(f"n must be from 1 to {MAX_TASKS:,}, got {n}")
+    work = ((seed, i, opts) for i in range(n))  # made as the workers take them: memory does not grow with n
     client = connect(scheduler) if scheduler is not None else None
     t0 = time.perf_counter()
     summary = Summary(n)
@@ -408,7 +570,7 @@ def run_sweep(n: int, *, seed: int = 0, jobs: int = 1, physics: bool = False, ou
     with contextlib.ExitStack() as stack:
         records = stack.enter_context(_RecordWriter(out / "tasks.jsonl")) if out is not None else None
         try:
-            source: Iterable[SweepOutcome] = _local(work, jobs) if client is None else _dask(work, client)
+            source: Iterable[SweepOutcome] = _local(work, jobs, n) if client is None else _dask(work, client)
             for o in source:
                 summary.add(o)
                 if on_outcome is not None:
@@ -443,14 +605,17 @@ def run_sweep(n: int, *, seed: int = 0, jobs: int = 1, physics: bool = False, ou
 
 class _RecordWriter:
     """tasks.jsonl written as the records arrive, in task order (a record that arrives early waits
-    for the ones before it), to a temporary name renamed into place when every task has reported."""
+    for the ones before it), to a temporary name renamed into place when every task has reported
+    (``files.staged``)."""
 
     def __init__(self, path: Path) -> None:
-        self.path, self.tmp = path, path.with_name(f".{path.name}.partial")
+        self.path = path
         self.next = 0
         self.waiting: dict[int, dict[str, Any]] = {}
 
     def __enter__(self) -> _RecordWriter:
+        self._staged = files.staged(self.path, "--out")
+        self.tmp = self._staged.__enter__()
         self.file = open(self.tmp, "w", encoding="utf-8")
         return self
 
@@ -466,19 +631,14 @@ class _RecordWriter:
         for i in sorted(self.waiting):  # only if some task never reported (an interrupted sweep)
             self.file.write(json.dumps(self.waiting[i], sort_keys=True, allow_nan=False) + "\n")
         self.file.close()
-        if kind is None:
-            os.replace(self.tmp, self.path)
-        else:
-            self.tmp.unlink(missing_ok=True)
+        self._staged.__exit__(kind, *_)  # renamed into place, or (on an exception) removed
 
 
 def _write_outputs(out: Path, seed: int, summary: Summary, failures: list[SweepOutcome]) -> None:
     """sweep.txt without timings (it reproduces) and the failing task files (tasks.jsonl is streamed)."""
     if failures:
-        (out / "failures").mkdir(parents=True, exist_ok=True)
-    for o in failures:
-        (out / "failures" / _failure_name(seed, o.index)).write_text(o.toml)
-    (out / "sweep.txt").write_text("\n".join(summary.lines()) + "\n")
+        files.write_files(out / "failures", {_failure_name(seed, o.index): o.toml.encode() for o in failures}, "--out")
+    files.write_files(out, {"sweep.txt": ("\n".join(summary.lines()) + "\n").encode()}, "--out")
 
 
 def _main(argv: list[str]) -> int:  # pragma: no cover - convenience

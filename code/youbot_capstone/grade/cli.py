@@ -16,6 +16,7 @@ from typing import Any
 __all__ = ["add_grade_arguments", "run_grade", "GRADE_HELP", "parse_tse"]
 
 EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
+MAX_TSE_DISTANCE = 20.0  #: [m] |x|, |y|, |z| of --tse-initial's translation: task.MAX_DISTANCE, the floor's size
 
 GRADE_HELP = """\
 Grade a capstone submission by the course page's rules: PATH is a folder or a .zip holding README.txt
@@ -85,6 +86,8 @@ def parse_tse(tokens: list[str]) -> Any:
         raise ValueError(f"needs 16 (or 12) finite numbers, got {len(vals)}")
     T = np.eye(4)
     T[: len(vals) // 4] = np.array(vals).reshape(-1, 4)
+    if np.abs(T[:3, 3]).max() > MAX_TSE_DISTANCE:
+        raise ValueError(f"the translation must be within {MAX_TSE_DISTANCE:g} m of the origin (as a task file's)")
     R = T[:3, :3]
     if not np.allclose(T[3], [0, 0, 0, 1]) or not np.allclose(R.T @ R, np.eye(3), atol=1e-6) \
             or np.linalg.det(R) < 0:
@@ -104,12 +107,17 @@ def run_grade(args: argparse.Namespace) -> int:
         except ValueError as exc:
             return _fail(f"--tse-initial: {exc}")
     html = args.html
+    inputs = {"the submission being graded (PATH)": args.path}
     if html is not None:
-        if html.is_dir():
-            return _fail(f"--html: {html} is a folder")
-        parent = html.parent if str(html.parent) else Path(".")
-        if not parent.is_dir():
-            return _fail(f"--html: no folder {parent} to write {html.name} into")
+        from ..errors import UserError
+        from ..files import output_target
+
+        try:  # before grading: not the submission, not a folder or device, a writable folder (not append-only)
+            if Path(html).is_dir():
+                return _fail(f"--html: {html} is a folder")
+            output_target(html, "--html", inputs=inputs, create=False)
+        except (UserError, OSError) as exc:
+            return _fail(str(exc))
     try:
         report = grade(args.path, physics=not args.no_physics, tse_initial=tse, margins=not args.no_margins)
     except GradeError as exc:
@@ -117,9 +125,9 @@ def run_grade(args: argparse.Namespace) -> int:
     print(text_report(report))
     if html is not None:
         try:
-            write_html(html, html_report(report))
-        except OSError as exc:
-            return _fail(f"--html: cannot write {html}: {exc.strerror or exc}")
+            write_html(html, html_report(report), inputs)
+        except OSError as exc:  # files.OutputError: one line naming --html
+            return _fail(str(exc))
         from ..errors import safe_text
 
         print(f"report: {safe_text(html)}")

@@ -9,11 +9,10 @@ the unpacked files are gone once grading ends).  Every string from the submissio
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from html import escape
 from pathlib import Path
 
+from .. import files
 from ..errors import safe_text
 from .grading import FolderReport, Media, Report, overall_line
 from .items import THRESHOLDS
@@ -148,17 +147,7 @@ def html_report(report: Report) -> str:
             f"<style>{_CSS}</style></head>\n<body>\n" + "\n".join(body) + "\n</body></html>\n")
 
 
-def write_html(path: str | Path, text: str) -> None:
-    """Write ``text`` to ``path`` atomically (a temporary file in the same folder, then a rename)."""
-    p = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        mask = os.umask(0)
-        os.umask(mask)
-        os.chmod(tmp, 0o666 & ~mask)  # as an ordinary new file would be
-        os.replace(tmp, p)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+def write_html(path: str | Path, text: str, inputs: dict[str, str | Path | None] | None = None) -> None:
+    """Write ``text`` to ``path`` atomically (``files.write_bytes``: a temporary in the same folder,
+    then a rename; never over a device or one of ``inputs``); ``files.OutputError`` naming --html."""
+    files.write_bytes(path, text.encode("utf-8"), "--html", inputs=inputs, create=False)

@@ -66,6 +66,9 @@ PART_NAMES = ("chassis", "link2", "link3", "link4", "fingers", "cube")
 #: Largest size of an obstacle [m] (a "reasonable" floor: anything larger is a typo).
 MAX_OBSTACLE_SIZE = 20.0
 MAX_OBSTACLE_COORD = 25.0
+#: Point-obstacle distances evaluated at once [floats]: configurations are taken in chunks so that
+#: lines × points × obstacles never allocates more than a few such arrays of 8 MiB.
+DISTANCE_CHUNK = 1 << 20
 
 
 class ObstacleInputError(TaskError):
@@ -390,13 +393,17 @@ def robot_obstacle_distances(
     if not len(oset) or n == 0:
         return out
     out["chassis"] = oset.chassis_distance(C)
-    pts_b, sub, names = arm_points_in_b(C[:, 3:8])
-    d = oset.point_sdf(to_world(C, pts_b)) - sub
-    for k, name in enumerate(("link2", "link3", "link4", "fingers")):
-        out[name] = d[:, k * OBSTACLE_SAMPLES : (k + 1) * OBSTACLE_SAMPLES].min(axis=1)
+    rows = max(1, DISTANCE_CHUNK // (4 * OBSTACLE_SAMPLES * len(oset)))  # bounded memory whatever n
+    for a in range(0, n, rows):
+        pts_b, sub, names = arm_points_in_b(C[a : a + rows, 3:8])
+        d = oset.point_sdf(to_world(C[a : a + rows], pts_b)) - sub
+        for k, name in enumerate(("link2", "link3", "link4", "fingers")):
+            out[name][a : a + rows] = d[:, k * OBSTACLE_SAMPLES : (k + 1) * OBSTACLE_SAMPLES].min(axis=1)
     if cube_centres is not None:
         cubes = np.asarray(cube_centres, dtype=float).reshape(n, 3)
-        dc = oset.point_sdf(np.nan_to_num(cubes, nan=0.0)) - CARRIED_CUBE_RADIUS
+        centres = np.nan_to_num(cubes, nan=0.0)
+        step = max(1, DISTANCE_CHUNK // max(1, len(oset)))
+        dc = np.concatenate([oset.point_sdf(centres[a : a + step]) for a in range(0, n, step)]) - CARRIED_CUBE_RADIUS
         out["cube"] = np.where(np.isnan(cubes[:, 0]), np.inf, dc)
     return out
 

@@ -19,8 +19,9 @@ import os
 import sys
 from pathlib import Path
 
-from ..errors import folder_problem, is_dir, safe_text
-from ..feasibility import check_replay_work
+from ..errors import UserError, safe_text
+from ..feasibility import MARGIN_REPLAYS, check_replay_work
+from ..files import output_target
 from ..task import TaskError, load_task, task_path
 from .bullet import import_pybullet
 from .margins import replay_margins
@@ -33,7 +34,6 @@ __all__ = ["add_replay_arguments", "run_replay", "main", "CSV_FILE"]
 CSV_FILE = "youbot.csv"  #: the CSV a TASK folder holds (``outputs.CSV_NAME``), played without --csv
 ENGINE_CHOICES = tuple(ENGINES)  #: --engine's choices, "mujoco" first
 EXIT_OK, EXIT_MISSED, EXIT_USAGE = 0, 1, 2
-MAX_VIDEO_NAME = 200  # [bytes] the video's temporary name adds ~20 to it, and a name may have 255
 
 
 def add_replay_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
@@ -111,7 +111,7 @@ def run_replay(args: argparse.Namespace) -> int:
         substeps = substeps_per_line(args.timestep)
     except ValueError as exc:
         return _fail(f"--timestep: {exc}")
-    too_much = check_replay_work(len(configs), substeps)
+    too_much = check_replay_work(len(configs), substeps, MARGIN_REPLAYS if args.margins else 1)
     if too_much is not None:
         return _fail(f"{csv_path}: {too_much}")
     try:
@@ -119,16 +119,14 @@ def run_replay(args: argparse.Namespace) -> int:
     except CsvError as exc:
         return _fail(f"{csv_path}: {exc}")
     video = args.video
+    inputs = {"the task file": task_path(args.task), "the CSV": csv_path}
     if video is not None:
         if video.suffix.lower() != ".mp4":
             return _fail(f"--video: {video} must end in .mp4")
-        problem = folder_problem(video.parent, create=False)  # also: unwritable, append-only
-        if problem is not None:
-            return _fail(f"--video: {problem}")
-        if is_dir(video):
-            return _fail(f"--video: {video} is a folder")
-        if len(os.fsencode(video.name)) > MAX_VIDEO_NAME:
-            return _fail(f"--video: the file name is longer than {MAX_VIDEO_NAME} bytes")
+        try:  # a folder, a device, an input, an unwritable or append-only folder: before any work
+            output_target(video, "--video", inputs=inputs, create=False)
+        except UserError as exc:
+            return _fail(str(exc))
     still = None
     if args.still is not None:
         seconds, _, name = args.still.partition(":")
@@ -138,10 +136,14 @@ def run_replay(args: argparse.Namespace) -> int:
             return _fail(f"--still: {args.still!r} is not SECONDS:FILE.png")
         if not (math.isfinite(still[0]) and still[0] >= 0.0):
             return _fail(f"--still: the time must be a number of seconds >= 0, not {seconds}")
-        if video is None or not name.lower().endswith(".png") or folder_problem(still[1].parent, create=False):
-            return _fail("--still: needs --video and SECONDS:FILE.png in an existing, writable folder")
-        if is_dir(still[1]):
-            return _fail(f"--still: {still[1]} is a folder")
+        if video is None or not name.lower().endswith(".png"):
+            return _fail("--still: needs --video and SECONDS:FILE.png")
+        try:
+            output_target(still[1], "--still", inputs={**inputs, "the --video file": video}, create=False)
+        except UserError as exc:
+            return _fail(str(exc))
+        if os.path.abspath(still[1]) == os.path.abspath(video):
+            return _fail("--still: the same file as --video")
     if args.engine != "mujoco":
         if video is not None:
             return _fail(f"--video: videos are rendered by MuJoCo only, not with --engine {args.engine}")
@@ -160,8 +162,11 @@ def run_replay(args: argparse.Namespace) -> int:
     if video is None:
         result = replay(task, configs, engine=args.engine, timestep=args.timestep, params=params)
     else:
-        result = render_video(task, configs, video, timestep=args.timestep, progress=True, still=still,
-                              params=params)
+        try:  # files.OutputError (one line) for every OSError of writing the video or the still
+            result = render_video(task, configs, video, timestep=args.timestep, progress=True, still=still,
+                                  params=params)
+        except UserError as exc:
+            return _fail(str(exc))
 
     print(
         f"replay: {safe_text(csv_path)} ({result.lines} lines, {result.duration_s:.2f} s) on {task.source}, "

@@ -27,6 +27,7 @@ import numpy as np
 import numpy.typing as npt
 from numpy.typing import NDArray
 
+from .. import files
 from ..csv_io import validate_configs
 from ..youbot import DT
 from .core import HOLD, Player, ReplayResult, check_hold, substeps_per_line
@@ -227,17 +228,6 @@ SHARED_BYTES = 32 * 2**20  #: [B] at most this much shared memory a render proce
 _RENDER_OPTIONS: dict[str, Any] = {}
 
 
-def _write_atomic(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file in the same folder, renamed into place."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        tmp.write_bytes(data)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-
-
 def default_jobs() -> int:
     """Render processes by default: 2, or 1 on a one-core machine."""
     return max(1, min(2, os.cpu_count() or 1))
@@ -339,7 +329,7 @@ def render_video(
             jobs, initializer=_start_renderer,
             initargs=(model, width, height, shadows, True, antialias, (memory.name, n_slots)),
         )
-    tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.mp4")
+    target, tmp = files.temporary(path, "--video", suffix=".mp4")  # never over a device or an input
     writer = None
     bar = _ProgressBar(len(lines), progress)
     finished = False
@@ -405,9 +395,9 @@ def render_video(
         del frames, slots  # no view of the shared memory outlives its mapping
         writer.close()
         writer = None
-        os.replace(tmp, path)
+        files.commit(tmp, target, "--video")
         if still_image is not None and still is not None:  # after the video is complete, atomically
-            _write_atomic(Path(still[1]), iio.imwrite("<bytes>", still_image, format="PNG"))
+            files.write_bytes(still[1], iio.imwrite("<bytes>", still_image, format="PNG"), "--still", create=False)
         finished = True
     finally:
         bar.close()
