@@ -6,7 +6,6 @@ addresses.  One regression test per cause (test_hardening.py's style).
 Every output goes through ``youbot_capstone.files``: these tests hold each command to its rules.
 """
 
-import errno
 import os
 import socket
 import stat
@@ -20,7 +19,7 @@ import pytest
 
 from youbot_capstone import files
 from youbot_capstone.cli import main
-from youbot_capstone.files import OutputError, output_target, write_bytes
+from youbot_capstone.files import OutputError, output_target
 
 GOOD_ROW = "0.5,-0.2,0.1,0,-0.3,-0.6,-1.3,0.2,0,0,0,0,0"
 
@@ -159,3 +158,222 @@ def test_the_one_writer_is_used_by_every_output():
                 if line.startswith(("import ", "from "))}
     assert imported <= {"__future__", "contextlib", "errno", "os", "shutil", "stat", "tempfile", "collections.abc",
                         "dataclasses", "pathlib", ".errors"}, imported
+
+
+# --- cause 2: work without a bound ----------------------------------------------------------------
+
+
+def obstacle_text(k, iterations=None):
+    tables = "".join(f"[[obstacles]]\ncenter = [{3 + (i % 20) * 0.5}, {3 + (i // 20) * 0.5}]\nradius = 0.1\n"
+                     "height = 0.3\n" for i in range(k))
+    return ("" if iterations is None else f"[planner]\niterations = {iterations}\n") + tables
+
+
+@pytest.mark.parametrize("text, contains", [
+    (obstacle_text(0, 1_000_000), "planner.iterations: 1,000,000: more than 100,000"),
+    (obstacle_text(65), "obstacles: 65 obstacles: more than 64"),
+    (obstacle_text(15_000), "obstacles: 15,000 obstacles: more than 64"),  # a 1 MB file of cylinders
+    (obstacle_text(64, 20_000), "is 1,280,000: more than 1,000,000"),
+])
+def test_planner_iterations_and_obstacle_counts_are_bounded(tmp_path, capsys, monkeypatch, text, contains):
+    from youbot_capstone.obstacles import geometry
+
+    def no_work(*args, **kwargs):
+        raise AssertionError("obstacles were checked before the bound")
+
+    monkeypatch.setattr(geometry, "check_obstacle_task", no_work)
+    folder = task_folder(tmp_path, text)
+    assert main(["run", str(folder)]) == 2
+    one_line_error(capsys, contains)
+    assert listing(folder) == ["task.toml"]
+
+
+@pytest.mark.parametrize("argv, contains", [
+    (["sweep", "1", "--obstacles", "1000"], "--obstacles: must be from 0 to 64"),
+    (["sweep", "1", "--obstacles", str(2**63)], "--obstacles: must be from 0 to 64"),
+    (["sweep", "1", "--obstacles", "-1"], "--obstacles: must be from 0 to 64"),
+    (["sweep", "1000000000"], "N: must be a number of tasks from 1 to 1,000,000"),
+    (["sweep", "1", "--seed", str(2**64)], "--seed: must be at most"),
+])
+def test_sweep_sizes_are_bounded_before_anything_is_made(tmp_path, capsys, argv, contains):
+    out = tmp_path / "NEW"
+    assert main([*argv, "--out", str(out)]) == 2
+    one_line_error(capsys, contains)
+    assert not out.exists()
+
+
+def test_sweep_takes_its_work_as_the_workers_do_not_all_up_front():
+    import itertools
+
+    from youbot_capstone import sweep
+
+    drawn = itertools.count()
+
+    def work():
+        for i in range(10**9):
+            next(drawn)
+            yield (0, i, sweep.SweepOptions())
+
+    source = sweep._local(work(), 2, 10**9)
+    first = list(itertools.islice(source, 3))
+    source.close()
+    assert [o.index for o in first] == [0, 1, 2]
+    assert next(drawn) <= 2 * sweep.IN_FLIGHT * 4 + 4  # a window of chunks, not 10⁹ tasks
+
+
+def test_obstacle_distances_of_many_lines_take_bounded_memory():
+    import tracemalloc
+
+    import numpy as np
+
+    from youbot_capstone.obstacles import geometry
+    from youbot_capstone.obstacles.geometry import Obstacle, robot_obstacle_distances
+
+    obstacles = [Obstacle("cylinder", (3 + i * 0.3, -2.0), 0.3, radius=0.1) for i in range(32)]
+    configs = np.tile([0, 0, 0, 0, -0.3, -0.6, -1.3, 0.2], (4000, 1)).astype(float)
+    configs[:, 1] = np.linspace(0, 1, len(configs))
+    tracemalloc.start()
+    d = robot_obstacle_distances(obstacles, configs)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert peak < 64 * 2**20, peak  # unchunked: 4,000 × 64 points × 32 obstacles × 8 B = 65 MB an array
+    small = robot_obstacle_distances(obstacles, configs[::500])
+    for part in geometry.PART_NAMES:
+        np.testing.assert_allclose(d[part][::500], small[part], rtol=0, atol=0)
+
+
+def test_replay_margins_counts_every_replay_against_the_bound(tmp_path, capsys):
+    from youbot_capstone.feasibility import MARGIN_REPLAYS, MAX_REPLAY_STEPS, check_replay_work
+
+    folder = task_folder(tmp_path, "")
+    (folder / "youbot.csv").write_text((GOOD_ROW + "\n") * 300)
+    assert check_replay_work(300, 100) is None  # one replay at 0.1 ms: allowed
+    assert main(["replay", str(folder), "--timestep", "0.0001", "--margins"]) == 2
+    one_line_error(capsys, f"× {MARGIN_REPLAYS} replays (--margins) is {300 * 100 * MARGIN_REPLAYS:,} steps: "
+                           f"more than {MAX_REPLAY_STEPS:,}")
+
+
+class _Listener:
+    """A loopback TCP server that is not a Dask scheduler: it accepts, then ``behave(conn)``."""
+
+    def __init__(self, behave):
+        self.sock = socket.socket()
+        self.sock.bind(("127.0.0.1", 0))
+        self.sock.listen(8)
+        self.address = f"tcp://127.0.0.1:{self.sock.getsockname()[1]}"
+        self.behave = behave
+        self.stop = threading.Event()
+        self.thread = threading.Thread(target=self._serve, daemon=True)
+        self.thread.start()
+
+    def _serve(self):
+        self.sock.settimeout(0.2)
+        while not self.stop.is_set():
+            try:
+                conn, _ = self.sock.accept()
+            except OSError:
+                continue
+            threading.Thread(target=self._one, args=(conn,), daemon=True).start()
+
+    def _one(self, conn):
+        try:
+            self.behave(conn, self.stop)
+        except OSError:
+            pass
+        finally:
+            conn.close()
+
+    def close(self):
+        self.stop.set()
+        self.thread.join(5)
+        self.sock.close()
+
+
+def _silent(conn, stop):
+    stop.wait(30)
+
+
+def _http(conn, stop):
+    conn.settimeout(30)
+    if conn.recv(1024):  # answers only a request, as an HTTP server does
+        conn.sendall(b"HTTP/1.1 400 Bad Request\r\nContent-Length: 0\r\n\r\n")
+    stop.wait(30)
+
+
+def _echo(conn, stop):
+    conn.settimeout(30)
+    while not stop.is_set():
+        data = conn.recv(1024)
+        if not data:
+            return
+        conn.sendall(data)
+
+
+def _one_byte_a_second(conn, stop):
+    while not stop.wait(1.0):
+        conn.sendall(b"\x01")
+
+
+def _huge_length(conn, stop):
+    conn.sendall(b"\xff" * 8 + b"garbage")  # a frame of 2**64 - 1 bytes announced
+    stop.wait(30)
+
+
+def _banner(conn, stop):
+    conn.sendall(b"SSH-2.0-OpenSSH_9.6\r\n")
+    stop.wait(30)
+
+
+@pytest.mark.parametrize("behave", [_silent, _http, _echo, _one_byte_a_second, _huge_length, _banner])
+def test_sweep_scheduler_that_is_not_dask_is_one_line_within_a_stated_time(tmp_path, capsys, monkeypatch,
+                                                                             behave):
+    pytest.importorskip("distributed")
+    from youbot_capstone import sweep
+
+    monkeypatch.setattr(sweep, "CONNECT_TIMEOUT", 1.5)  # the bound, shortened for the test
+    server = _Listener(behave)
+    try:
+        t0 = time.monotonic()
+        assert main(["sweep", "2", "--scheduler", server.address, "--out", str(tmp_path / "o")]) == 2
+        elapsed = time.monotonic() - t0
+    finally:
+        server.close()
+    err = one_line_error(capsys, "--scheduler: ")
+    assert server.address in err and elapsed < 2 * 1.5 + 1.0, (elapsed, err)
+    assert not (tmp_path / "o").exists()
+
+
+# --- cause 9: scheduler addresses parsed first ------------------------------------------------------
+
+
+@pytest.mark.parametrize("address, contains", [
+    ("garbage", "not an address"),
+    ("", "the address is empty"),
+    ("   ", "the address is empty"),
+    ("tcp://127.0.0.1:abc", "the port must be a number"),
+    ("tcp://127.0.0.1:0", "the port must be a number"),
+    ("tcp://127.0.0.1:99999", "the port must be a number"),
+    ("tcp://", "no host name"),
+    ("tcp://:8786", "no host name"),
+    ("x" * 10_000, "10,000 characters long: more than 300"),
+    ("ucx://127.0.0.1:8786", "the protocol ucx:// is not supported"),
+    ("tls://127.0.0.1:8786", "the protocol tls:// is not supported"),
+    ("tcp://a b:1", "no host name"),
+    ("tcp://\x1b[31m:1", "no host name"),
+])
+def test_sweep_scheduler_addresses_are_parsed_first(tmp_path, capsys, address, contains):
+    t0 = time.monotonic()
+    assert main(["sweep", "2", "--scheduler", address, "--out", str(tmp_path / "o")]) == 2
+    assert time.monotonic() - t0 < 2.0  # at once: nothing connects
+    err = one_line_error(capsys, contains)
+    assert "\x1b" not in err and len(err) < 400
+    assert not (tmp_path / "o").exists()
+
+
+def test_scheduler_address_forms_that_parse():
+    from youbot_capstone.sweep import parse_address
+
+    assert parse_address("tcp://127.0.0.1:8786") == ("tcp", "127.0.0.1", 8786)
+    assert parse_address("scheduler-host:9000") == ("tcp", "scheduler-host", 9000)
+    assert parse_address("tcp://scheduler-host") == ("tcp", "scheduler-host", 8786)
+    assert parse_address("tcp://[::1]:8786") == ("tcp", "::1", 8786)

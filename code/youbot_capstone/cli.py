@@ -328,8 +328,11 @@ Each task is a pure function of (seed, index): task i of a seed is the same what
 machine.  --scheduler ADDRESS runs the tasks on a Dask distributed cluster instead of local processes
 (start one with `dask scheduler` and `dask worker ADDRESS` on each machine, in an environment with
 this package installed; needs the cluster extra): the summary, the failure files and the exit status
-are the same as a local run of the same seed.  With --out DIR: DIR/sweep.txt (the report without
-timings), DIR/tasks.jsonl (every task's figures, one JSON line each, in task order), DIR/failures/.
+are the same as a local run of the same seed.  ADDRESS is tcp://host:port (or host:port); it is
+checked before anything connects, and a scheduler that does not answer with Dask's handshake within
+5 s (twice that in all) is an error.  N is at most 1,000,000, --obstacles at most 64.  With --out DIR:
+DIR/sweep.txt (the report without timings), DIR/tasks.jsonl (every task's figures, one JSON line each,
+in task order), DIR/failures/.
 
 exit status: 0 every task succeeded, 1 some failed, 2 bad input (or an unreachable scheduler)
 """

@@ -428,6 +428,9 @@ def parse_address(address: str) -> tuple[str, str, int]:
     if not host or not _HOST.fullmatch(host) or len(host) > 253:
         raise SchedulerError(f"--scheduler: {shown}: no host name or address (e.g. tcp://scheduler-host:8786)")
     if port_text == "" and ":" not in rest.removeprefix(host):
+        if not sep:  # a bare word: a typo far more often than a host name
+            raise SchedulerError(f"--scheduler: {shown}: not an address (write tcp://host:port, e.g. "
+                                 "tcp://scheduler-host:8786)")
         port = DASK_PORT
     elif port_text.isascii() and port_text.isdigit() and 1 <= int(port_text) <= 65535:
         port = int(port_text)
@@ -436,13 +439,14 @@ def parse_address(address: str) -> tuple[str, str, int]:
     return scheme, host.strip("[]"), port
 
 
-def probe(host: str, port: int, timeout: float = CONNECT_TIMEOUT, where: str | None = None) -> None:
+def probe(host: str, port: int, timeout: float | None = None, where: str | None = None) -> None:
     """Connect and read the scheduler's handshake (a Dask server sends one at once), all within
     ``timeout`` seconds; ``SchedulerError`` (one line) for no answer or an answer that is not Dask's.
 
     Dask's own client bounds the connection but not this first read: a listener that accepts and
     never answers (or answers HTTP, or one byte a second) would hold it forever."""
     where = where or f"tcp://{host}:{port}"
+    timeout = CONNECT_TIMEOUT if timeout is None else timeout
     deadline = time.monotonic() + timeout
 
     def left() -> float:
@@ -484,12 +488,13 @@ def probe(host: str, port: int, timeout: float = CONNECT_TIMEOUT, where: str | N
                              f"({exc.strerror or type(exc).__name__})") from None
 
 
-def connect(address: str, timeout: float = CONNECT_TIMEOUT) -> Any:
+def connect(address: str, timeout: float | None = None) -> Any:
     """A ``dask.distributed.Client`` on ``address`` (``tcp://host:port``), or ``SchedulerError``.
 
     The address is parsed first (``parse_address``), the scheduler's handshake read with a deadline
     (``probe``), and only then is the client made: every failure is one line within 2 × ``timeout``.
     """
+    timeout = CONNECT_TIMEOUT if timeout is None else timeout
     scheme, host, port = parse_address(address)
     try:
         from distributed import Client

@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .errors import TaskError, read_user_file, safe_text, user_input_errors
-from .feasibility import MAX_LINES, check_feasible
+from .feasibility import MAX_LINES, MAX_OBSTACLES, check_feasible, check_planner_work
 from .feedback_control import SV_TOLERANCE
 from .obstacles.geometry import (
     DEFAULT_CLEARANCE,
@@ -451,7 +451,10 @@ def parse_task(data: dict[str, Any], *, source: str = "<dict>", text: str = "") 
     if on_reference:
         robot = _start_on_reference(Tse_initial, chassis, JointLimits(lower, upper) if limits_on else None)
 
-    obstacles = parse_obstacles(data.get("obstacles"))
+    raw_obstacles = data.get("obstacles")
+    if isinstance(raw_obstacles, list) and len(raw_obstacles) > MAX_OBSTACLES:  # counted before each is read
+        check_planner_work(len(raw_obstacles), 1)
+    obstacles = parse_obstacles(raw_obstacles)
     clearance, planner_seed, planner_iterations = parse_planner(data.get("planner"))
     task = Task(
         cube_initial=cube_initial,
