@@ -377,3 +377,131 @@ def test_scheduler_address_forms_that_parse():
     assert parse_address("scheduler-host:9000") == ("tcp", "scheduler-host", 9000)
     assert parse_address("tcp://scheduler-host") == ("tcp", "scheduler-host", 8786)
     assert parse_address("tcp://[::1]:8786") == ("tcp", "::1", 8786)
+
+
+# --- cause 3: OS errors outside the one error path ---------------------------------------------------
+
+
+def test_a_valid_250_byte_output_name_is_written(tmp_path, capsys):
+    name = "r" * 246 + ".csv"  # 250 bytes: the temporary's name must not push it past 255
+    assert main(["drive", "--sample", "spin", "--out", str(tmp_path / name)]) == 0
+    folder = task_folder(tmp_path, "")
+    assert main(["reference", str(folder), "--out", str(tmp_path / ("e" * 245 + ".html"))]) == 0
+    capsys.readouterr()
+    assert listing(tmp_path) == sorted([name, "e" * 245 + ".html", "t"])
+    write_bytes_name = "é" * 125  # 250 bytes of UTF-8
+    files.write_bytes(tmp_path / write_bytes_name, b"x", "--html")
+    assert (tmp_path / write_bytes_name).read_bytes() == b"x"
+    with pytest.raises(OutputError, match="--still: .*too long"):
+        output_target(tmp_path / ("a" * 256), "--still")
+
+
+@pytest.mark.parametrize("code, says", [(30, "read-only"), (28, "no space left"), (1, "not permitted"),
+                                        (13, "permission denied"), (36, "too long")])
+def test_every_oserror_of_writing_is_one_line_naming_the_option(tmp_path, capsys, monkeypatch, code, says):
+    def refuse(*args, **kwargs):
+        raise OSError(code, os.strerror(code))
+
+    monkeypatch.setattr(files, "_stage", refuse)
+    new = tmp_path / "new" / "deeper"
+    assert main(["drive", "--sample", "spin", "--out", str(new / "d.csv")]) == 2
+    assert says in one_line_error(capsys, f"--out: cannot write {new / 'd.csv'}: ")
+    folder = task_folder(tmp_path, "")
+    assert main(["run", str(folder), "--out", str(new), "--quiet"]) == 2
+    one_line_error(capsys, says)
+    assert listing(tmp_path) == ["t"]  # the folders made for the outputs are gone again
+    monkeypatch.undo()
+    with pytest.raises(OutputError, match="--html: cannot write"):
+        files.write_bytes("/proc/self/status", b"x", "--html")
+
+
+def test_an_immutable_existing_output_is_refused_before_any_work(tmp_path, capsys, monkeypatch):
+    folder = task_folder(tmp_path, "")
+    (folder / "youbot.csv").write_text("\n".join([GOOD_ROW] * 3) + "\n")
+    old = tmp_path / "old.png"
+    old.write_bytes(b"png")
+    monkeypatch.setattr(files, "_file_flags", lambda path: files._FS_IMMUTABLE_FL if path == old else 0)
+    with pytest.raises(OutputError, match="immutable"):
+        output_target(old, "--still")
+    assert main(["drive", "--sample", "spin", "--out", str(old)]) == 2
+    one_line_error(capsys, "--out: ")
+    monkeypatch.undo()
+    if os.geteuid() == 0 and subprocess.run(["chattr", "+i", str(old)], capture_output=True).returncode == 0:
+        try:  # the real thing, where the file system allows it
+            proc = cli("replay", str(folder), "--video", str(old.with_suffix(".mp4")), "--still", f"0:{old}")
+            assert proc.returncode == 2 and proc.stderr.count(b"\n") == 1 and b"--still: " in proc.stderr, proc.stderr
+        finally:
+            subprocess.run(["chattr", "-i", str(old)])
+    assert old.read_bytes() == b"png" and listing(tmp_path) == ["old.png", "t"]
+
+
+# --- cause 6: negative numbers in scientific notation are values ----------------------------------
+
+
+def test_negative_numbers_in_any_notation_are_values_not_options(tmp_path, capsys):
+    out = tmp_path / "d.csv"
+    assert main(["drive", "--controls", "-1e-3", "1E-3", "-2.5e+0", "-.5", "0", "0", "0", "0", "-1e1",
+                 "--out", str(out)]) == 0
+    assert main(["drive", "--sample", "spin", "--start", "-1e-3", *["0"] * 10, "-2E-2", "--out", str(out)]) == 0
+    capsys.readouterr()
+    assert out.read_text().startswith("-0.00100000,")
+    task_folder(tmp_path, "", ".")
+    (tmp_path / "youbot.csv").write_text((GOOD_ROW + "\n") * 3)
+    assert main(["replay", str(tmp_path), "--timestep", "-inf"]) == 2
+    one_line_error(capsys, "--timestep: ")
+    for value in ("-inf", "-1e-3", "-nan"):
+        assert main(["drive", "--sample", "spin", "--seconds", value, "--out", str(out)]) == 2
+        one_line_error(capsys, "--seconds: must be more than 0")
+    from youbot_capstone.grade.cli import parse_tse
+
+    tse = parse_tse(["0,0,1,0", "0,1,0,0", "-1,0,0,0.5"])
+    assert main(["grade", str(tmp_path / "none"), "--tse-initial", "-1e-3,0,1,0", "0,1,0,0", "-1,0,0,0.5"]) == 2
+    err = one_line_error(capsys)
+    assert "unrecognized" not in err and "--tse-initial" in err  # parsed as numbers: -1e-3 is no rotation
+    assert tse[2, 0] == -1.0
+
+
+# --- cause 7: paths printed escaped ---------------------------------------------------------------------
+
+
+def test_printed_paths_are_escaped_under_a_strict_utf8_stdout(tmp_path):
+    env = {**os.environ, "PYTHONIOENCODING": "utf-8:strict"}
+    raw = os.fsencode(str(tmp_path)) + b"/d\xff\x1b[31m.csv"
+    proc = subprocess.run([sys.executable, "-m", "youbot_capstone.cli", "drive", "--sample", "spin", "--out",
+                           os.fsdecode(raw)], capture_output=True, timeout=120, env=env)
+    assert proc.returncode == 0 and proc.stderr == b"", proc.stderr
+    assert b"\\xff\\x1b[31m.csv" in proc.stdout and b"\x1b" not in proc.stdout
+    folder = task_folder(tmp_path, "")
+    proc = subprocess.run([sys.executable, "-m", "youbot_capstone.cli", "reference", str(folder), "--out",
+                           os.fsdecode(raw.replace(b"d\xff", b"r\xff"))], capture_output=True, timeout=120, env=env)
+    assert proc.returncode == 0 and proc.stderr == b"" and b"\x1b" not in proc.stdout, proc.stderr
+
+
+# --- cause 8: accepted silently, or half done --------------------------------------------------------
+
+
+def test_half_done_cases_are_refused_or_done_whole(tmp_path, capsys, monkeypatch):
+    assert main(["sweep", "1", "--engine", "bullet"]) == 2
+    one_line_error(capsys, "--engine: bullet replays only with --physics")
+    out = tmp_path / "d.csv"
+    assert main(["drive", "--sample", "spin", "--seconds", "0.004", "--out", str(out)]) == 2
+    one_line_error(capsys, "--seconds: at least 0.01")
+    assert main(["drive", "--sample", "spin", "--seconds", "0.01", "--out", str(out)]) == 0
+    assert main(["check", str(task_folder(tmp_path, "")), "--csv", str(out), "--scene6"]) in (0, 1)  # readable
+    capsys.readouterr()
+    assert main(["grade", str(tmp_path), "--tse-initial", "1,0,0,1e308", "0,1,0,0", "0,0,1,0"]) == 2
+    one_line_error(capsys, "--tse-initial: the translation must be within 20 m")
+    folder = task_folder(tmp_path, "", "u")
+    assert main(["reference", str(folder), "--out", ""]) == 2
+    one_line_error(capsys, "--out: the file name is empty")
+    assert main(["drive", "--sample", "spin", "--out", str(tmp_path / "dir" / "new.csv") + "/"]) == 2
+    one_line_error(capsys, "names a folder, not a file")
+    assert listing(folder) == ["task.toml"] and not (tmp_path / "dir").exists()
+    from youbot_capstone import errors
+
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    monkeypatch.setattr(errors, "_inode_flags", lambda path: errors._FS_APPEND_FL if path == locked else 0)
+    assert main(["grade", str(tmp_path / "none"), "--html", str(locked / "r.html")]) == 2
+    one_line_error(capsys, "append-only")
+    assert listing(locked) == []

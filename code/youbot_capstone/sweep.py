@@ -44,6 +44,7 @@ from typing import Any
 import numpy as np
 
 from . import files
+from .errors import safe_text
 from .task import dumps_toml, parse_task
 
 __all__ = [
@@ -599,12 +600,12 @@ def run_sweep(n: int, *, seed: int = 0, jobs: int = 1, physics: bool = False, ou
         _write_outputs(out, seed, summary, failures)
     print("\n".join(report))
     for o in failures[:PRINTED_FAILURES]:
-        where = f" (saved as {out / 'failures' / _failure_name(seed, o.index)})" if out else ""
+        where = f" (saved as {safe_text(out / 'failures' / _failure_name(seed, o.index))})" if out else ""
         print(f"\nFAILED task {o.index}{where}: " + "; ".join(o.problems))
         print(o.toml.rstrip())
     if len(failures) > PRINTED_FAILURES:
         print(f"\n... and {len(failures) - PRINTED_FAILURES} more failures"
-              + (f" in {out / 'failures'}" if out else ""))
+              + (f" in {safe_text(out / 'failures')}" if out else ""))
     return 0 if not failures else 1
 
 
