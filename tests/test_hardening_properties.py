@@ -81,11 +81,19 @@ def toml_value(v):
     return "{" + ", ".join(f"{toml_key(k)} = {toml_value(x)}" for k, x in v.items()) + "}"
 
 
+def _array_of_tables(v):
+    return isinstance(v, list) and v and all(isinstance(t, dict) for t in v)
+
+
 def task_text(data):
-    top = [f"{toml_key(k)} = {toml_value(v)}" for k, v in data.items() if not isinstance(v, dict)]
+    """TOML of a task dict: tables as [name], arrays of tables as [[name]] blocks."""
+    top = [f"{toml_key(k)} = {toml_value(v)}" for k, v in data.items()
+           if not isinstance(v, dict) and not _array_of_tables(v)]
     tables = [f"[{toml_key(k)}]\n" + "".join(f"{toml_key(sk)} = {toml_value(sv)}\n" for sk, sv in v.items())
               for k, v in data.items() if isinstance(v, dict)]
-    return "\n".join(top) + "\n" + "\n".join(tables)
+    arrays = [f"[[{toml_key(k)}]]\n" + "".join(f"{toml_key(sk)} = {toml_value(sv)}\n" for sk, sv in t.items())
+              for k, v in data.items() if _array_of_tables(v) for t in v]
+    return "\n".join(top) + "\n" + "\n".join(tables + arrays)
 
 
 FIELDS = [(section, key) for section, table in TASK_KEYS.items() for key in table]
@@ -111,6 +119,58 @@ def mutated_tasks(draw):
             i = draw(st.integers(0, len(copy) - 1))
             copy[i] = draw(numbers)
             table[key] = copy
+    return data
+
+
+def good_obstacle(i):
+    """An obstacle far from the default task's robot, cube start and goal (valid as it stands)."""
+    if i % 2:
+        return {"center": [-2.0 - 0.6 * i, 2.0], "radius": 0.15, "height": 0.4}
+    return {"center": [-2.0 - 0.6 * i, -2.0], "size": [0.4, 0.2], "yaw": 0.3, "height": 0.4}
+
+
+OBSTACLE_KEYS = ["center", "size", "yaw", "height", "radius"]
+
+
+@st.composite
+def mutated_sections(draw):
+    """The default task plus the new sections — ``[[obstacles]]`` (0-3 valid ones, or a count past
+    the bound), ``[planner]`` and ``[throw]`` — with fields changed, removed or added."""
+    data = {"description": "generated"}
+    kind = draw(st.sampled_from(["obstacles", "obstacles", "planner", "throw", "count"]))
+    if kind == "count":  # far past or just past the bound: refused before any obstacle is checked
+        data["obstacles"] = [good_obstacle(i % 4) for i in range(draw(st.sampled_from([65, 200, 5000])))]
+        return data
+    data["obstacles"] = [good_obstacle(i) for i in range(draw(st.integers(0, 3)))]
+    data["planner"] = {}
+    if kind == "throw":
+        data["throw"] = {"target": [2.0, 0.5]}
+    for _ in range(draw(st.integers(1, 3))):
+        where = draw(st.sampled_from(["obstacle", "planner", "throw"] if kind == "throw" else ["obstacle", "planner"]))
+        action = draw(st.sampled_from(["value", "value", "delete", "unknown", "element"]))
+        if where == "obstacle":
+            if not data["obstacles"]:
+                data["obstacles"].append(draw(st.dictionaries(odd_text, scalars, max_size=3)))
+                continue
+            table = data["obstacles"][draw(st.integers(0, len(data["obstacles"]) - 1))]
+            key = draw(st.sampled_from(OBSTACLE_KEYS))
+        elif where == "planner":
+            table = data["planner"]
+            key = draw(st.sampled_from(["clearance", "seed", "iterations"]))
+        else:
+            table, key = data["throw"], "target"
+        if action == "value":
+            table[key] = draw(values | st.sampled_from([10**6, 10**5 + 1, 2**63, -1, 0, 20_000]))
+        elif action == "delete":
+            table.pop(key, None)
+        elif action == "unknown":
+            table[draw(odd_text)] = draw(scalars)
+        elif isinstance(table.get(key), list) and table[key]:
+            copy = list(table[key])
+            copy[draw(st.integers(0, len(copy) - 1))] = draw(numbers)
+            table[key] = copy
+    if draw(st.booleans()):
+        data["obstacles"] = draw(st.sampled_from([{}, 1, "x", [1, 2], [[]]])) if kind != "throw" else data["obstacles"]
     return data
 
 
@@ -182,6 +242,29 @@ def test_any_parsed_dict_is_a_task_or_a_task_error(data):
         parse_task(data)
     except TaskError as exc:
         assert_one_line(exc)
+
+
+@given(mutated_sections())
+def test_new_task_sections_parse_or_raise_task_error(data):
+    """``[[obstacles]]``, ``[planner]`` and ``[throw]``: a task or one TaskError line, quickly
+    (the bounds on obstacle counts and planner work hold before anything is placed or planned)."""
+    import time
+
+    text = task_text(data)
+    with tempfile.TemporaryDirectory() as folder:
+        write(folder, "task.toml", text)
+        t0 = time.perf_counter()
+        try:
+            task = load_task(folder)
+        except TaskError as exc:
+            assert_one_line(exc)
+            event("refused by the task checks")
+            return
+        finally:
+            assert time.perf_counter() - t0 < 30.0  # a generous ceiling: reading is milliseconds
+    assert isinstance(task, Task) and len(task.obstacles) <= 64 and task.planner_iterations <= 100_000
+    assert len(task.obstacles) * task.planner_iterations <= 1_000_000
+    event("valid")
 
 
 # --- CSVs --------------------------------------------------------------------------------------------
@@ -282,6 +365,61 @@ def test_cli_usage_errors_print_one_line(capsys, argv):
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("error: ")
+
+
+# --- options: every command's, with values a user might type ----------------------------------------
+
+option_numbers = st.sampled_from(["-1e-3", "1e308", "-inf", "nan", "0", "-0", "1e-300", "abc", "", "--", "-",
+                                  "0x10", "１", "1_0", "-1e-3,0,1", "2" * 400, "-.5", "+1", "5e-324"])
+
+
+@st.composite
+def command_lines(draw):
+    """argv for drive, reference, sweep (never run: a bad value or an address that refuses) and grade."""
+    command = draw(st.sampled_from(["drive", "reference", "sweep", "grade"]))
+    if command == "drive":
+        argv = ["drive", "--out", "OUT/d.csv"]
+        choice = draw(st.sampled_from(["controls", "sample", "both", "none"]))
+        if choice in ("controls", "both"):
+            argv += ["--controls", *draw(st.lists(option_numbers, min_size=0, max_size=10))]
+        if choice in ("sample", "both"):
+            argv += ["--sample", draw(st.sampled_from(["forward", "spin", "up", ""]))]
+        for option in draw(st.lists(st.sampled_from(["--seconds", "--max-speed", "--start"]), max_size=2)):
+            argv += [option, *draw(st.lists(option_numbers, min_size=1, max_size=3 if option != "--start" else 14))]
+        return argv
+    if command == "reference":
+        return ["reference", "TASK", "--out", draw(st.sampled_from(["OUT/r.csv", "TASK/task.toml", "TASK", "",
+                                                                    "OUT/", "OUT/x/", "/dev/full"]))]
+    if command == "sweep":
+        argv = ["sweep", draw(option_numbers | st.sampled_from(["0", "-1", "1000000001"]))]
+        for option in draw(st.lists(st.sampled_from(["--seed", "--jobs", "--obstacles", "--engine"]), max_size=3)):
+            argv += [option, draw(option_numbers | st.sampled_from(["bullet", "both", "65", "1000"]))]
+        return argv + ["--scheduler", draw(st.sampled_from(["", "garbage", "tcp://", "ucx://h:1", "x" * 400,
+                                                            "tcp://127.0.0.1:abc", "tls://h:1"])), "--out", "OUT/s"]
+    argv = ["grade", "TASK"]
+    if draw(st.booleans()):
+        argv += ["--tse-initial", *draw(st.lists(option_numbers, min_size=1, max_size=16))]
+    if draw(st.booleans()):
+        argv += ["--html", draw(st.sampled_from(["OUT/r.html", "TASK/task.toml", "TASK", "OUT/", "/proc/version"]))]
+    return argv + ["--no-physics"]
+
+
+@given(command_lines())
+def test_options_of_every_command_give_one_line_or_run(capsys, tmp_path_factory, argv):
+    root = tmp_path_factory.mktemp("opts")
+    (root / "TASK").mkdir()
+    (root / "TASK" / "task.toml").write_text("# the task\n")
+    (root / "OUT").mkdir()
+    argv = [a.replace("TASK", str(root / "TASK")).replace("OUT", str(root / "OUT")) if a.startswith(("TASK", "OUT"))
+            else a for a in argv]
+    status = main(argv)
+    captured = capsys.readouterr()
+    assert status in (0, 1, 2)
+    if status == 2:
+        assert captured.err.count("\n") == 1 and captured.err.startswith("error: "), repr(captured.err)
+        assert "Traceback" not in captured.err
+    assert (root / "TASK" / "task.toml").read_text() == "# the task\n"  # an input is never overwritten
+    assert not [n for n in os.listdir(root / "OUT") if n.startswith(".")]  # no temporary left
 
 
 def test_one_user_error_type():
