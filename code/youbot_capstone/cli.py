@@ -86,7 +86,9 @@ control, and write into DIR (default: the task's folder):
   README.txt   controller, gains, cube poses, initial error and what the run shows
 
 Every file is written to a temporary name and renamed into place, so a crash or Ctrl-C never leaves
-a half-written file and earlier outputs survive until the new ones are complete.  The run ends with
+a half-written file and earlier outputs survive until the new ones are complete.  An output that is
+already a character device or a FIFO (a link to /dev/null, a named pipe) is written into in place,
+never replaced; one that is the task file itself is refused.  The run ends with
 the kinematic check of its own CSV (see `youbot-capstone check --help`).  On Linux the plot is drawn
 by a second process that imports matplotlib while this one simulates (the same files, sooner);
 YOUBOT_CAPSTONE_PLOT_PROCESS=0 in the environment draws it in this process.
@@ -277,7 +279,9 @@ REPLAY_HELP = """\
 Replay a CSV in the MuJoCo stand-in for CoppeliaSim Scene 6 (contact physics for the fingers, the
 cube and the floor; every other joint follows the CSV exactly) and say where the cube ended.  The
 cube starts at TASK's cube.initial; success means it rests on the floor within 2 cm and 10° of
-cube.goal.  --video renders the replay to an MP4 (offscreen; set MUJOCO_GL=egl on a headless machine).
+cube.goal.  --video renders the replay to an MP4 (offscreen; set MUJOCO_GL=egl on a headless machine),
+written atomically (or copied into a character device or FIFO in place); neither --video nor --still
+may be the task file or the CSV.
 --engine bullet replays in PyBullet instead (a second, independently built model); --margins also
 finds how far the cube's start may move, and the friction drop, before the cube no longer arrives.
 
@@ -425,6 +429,9 @@ per 0.01 s, the start as line 1.  --sample gives the page's wheel controls (forw
 -0.4, 0.5) rad/s; --controls gives all nine (u1..u4, θ̇1..θ̇5) yourself.  --max-speed is next_state's
 limit (the page's second test: 5 halves each motion).  The last line printed names the chassis's
 final (φ, x, y).  Load FILE into Scene 6 (CSV Mobile Manipulation youBot) with "Play File".
+FILE is written atomically (missing folders are created); FILE may also be a character device or a
+FIFO (--out /dev/stdout, --out /dev/null, a named pipe with a reader): written into in place, as Unix
+tools do, never replaced.
 
 exit status: 0 written, 2 bad input
 """
@@ -433,7 +440,8 @@ REFERENCE_HELP = """\
 Milestone 2: the reference trajectory of TASK's end-effector — the eight segments, exactly the rows
 the control loop tracks (with trajectory.k > 1, all k·100 rows per second) — as the CSV that Scene 8
 animates: r11, r12, r13, r21, r22, r23, r31, r32, r33, px, py, pz, gripper a line.  Written to FILE
-(default: reference.csv beside the task file).
+(default: reference.csv beside the task file) atomically, or into FILE in place if it is a character
+device or a FIFO (--out /dev/stdout); FILE may not be the task file.
 
 exit status: 0 written, 2 bad input
 """

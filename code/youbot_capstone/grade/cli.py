@@ -52,7 +52,8 @@ def add_grade_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPar
     parser.add_argument("path", metavar="PATH", help="a submission folder or .zip, or one results folder")
     parser.add_argument("--json", action="store_true", help="end with one JSON line holding every item")
     parser.add_argument("--html", metavar="FILE", type=Path, default=None,
-                        help="also write a self-contained HTML report (plots inline) to FILE")
+                        help="also write a self-contained HTML report (plots inline) to FILE (atomically; into a "
+                             "character device or FIFO in place; never over the submission)")
     parser.add_argument("--no-physics", action="store_true", help="skip the physics replays (fast)")
     parser.add_argument("--no-margins", action="store_true",
                         help="replay each CSV once only: skip the 5 mm robustness probe (4 more replays a CSV)")
