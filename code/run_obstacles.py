@@ -14,10 +14,12 @@ the clearance, the planner's seed) are in results/obstacles/task.toml.
 from __future__ import annotations
 
 import argparse
+import io
 import os
 import sys
 from pathlib import Path
 
+from youbot_capstone import files
 from youbot_capstone.cli import main as cli_main
 
 FOLDER = Path(__file__).resolve().parent.parent / "results" / "obstacles"  # task.toml lives here
@@ -33,11 +35,9 @@ def write_top_view(task_folder: Path, out: Path) -> Path:
 
     task = load_task(task_folder)
     fig = top_view_figure(task, read_csv(out / "youbot.csv"), plan_task(task))
-    target = out / TOP_VIEW
-    tmp = out / f".{TOP_VIEW}.tmp"
-    fig.savefig(tmp, format="png", metadata={"Software": None})
-    os.replace(tmp, target)  # all or nothing, like every other output
-    return target
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", metadata={"Software": None})
+    return files.write_bytes(out / TOP_VIEW, buffer.getvalue(), "--out")  # atomically, like every other output
 
 
 def main(argv: list[str] | None = None) -> int:
