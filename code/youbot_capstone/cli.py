@@ -19,6 +19,7 @@ import textwrap
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from . import __version__
 from .commandline import EXIT_USAGE, UsageError, run_guarded
@@ -44,7 +45,9 @@ control, and write into DIR (default: the task's folder):
   README.txt   controller, gains, cube poses, initial error and what the run shows
 
 Every file is written to a temporary name and renamed into place, so a crash or Ctrl-C never leaves
-a half-written file and earlier outputs survive until the new ones are complete.  The run ends with
+a half-written file and earlier outputs survive until the new ones are complete.  An output that is
+already a character device or a FIFO (a link to /dev/null, a named pipe) is written into in place,
+never replaced; one that is the task file itself is refused.  The run ends with
 the kinematic check of its own CSV (see `youbot-capstone check --help`).  On Linux the plot is drawn
 by a second process that imports matplotlib while this one simulates (the same files, sooner);
 YOUBOT_CAPSTONE_PLOT_PROCESS=0 in the environment draws it in this process.
@@ -69,6 +72,18 @@ def _display(path: Path) -> str:
         return str(absolute.relative_to(Path.cwd().resolve()))
     except ValueError:
         return str(absolute)
+
+
+#: The files ``run`` writes into its folder (``outputs.render_outputs``'s names).
+RUN_FILES = ("youbot.csv", "Xerr.csv", "Xerr.pdf", "Xerr.png", "log.txt", "README.txt")
+
+
+def _check_outputs(folder: Path, names: Sequence[str], inputs: dict[str, Any], option: str = "--out") -> None:
+    """Each output ``folder/name`` can be written and is none of ``inputs`` (``files.output_target``)."""
+    from .files import output_target
+
+    for name in names:
+        output_target(folder / name, option, inputs=inputs)
 
 
 def _check_dir(path: Path) -> None:
@@ -106,7 +121,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         out = _output_dir(args.task, args.out)
         _check_dir(out)
         shown_task, task_copy = _task_in_outputs(task_path(args.task), task.text, out)
-    except UsageError as exc:
+        _check_outputs(out, RUN_FILES, {"the task file": task_path(args.task)})
+    except UserError as exc:
         return _fail(str(exc))
     say = (lambda *a: None) if args.quiet else (lambda *a: print(*a, flush=True))
     command = "youbot-capstone run " + " ".join(shlex.quote(a) for a in args.argv)
@@ -129,18 +145,15 @@ def cmd_run(args: argparse.Namespace) -> int:
                                plotter=plotter, task_arg=shown_task)
         files.update(task_copy)
     try:
-        _prepare_dir(out)
-        paths = write_files(out, files)
-    except UsageError as exc:
+        paths = write_files(out, files, "--out")  # creates DIR (removed again if writing fails)
+    except UserError as exc:  # files.OutputError: every OSError of writing, naming --out
         return _fail(str(exc))
-    except OSError as exc:
-        return _fail(f"output folder {out}: cannot write: {exc.strerror or exc}")
     say(
         f"  {len(result.configs)} lines; control loop {result.elapsed * 1e3:.0f} ms "
         f"({result.elapsed / max(1, len(result.reference) - 1) * 1e6:.1f} µs per step); "
         f"simulation {t_sim:.2f} s"
     )
-    say(f"  wrote {', '.join(p.name for p in paths)} to {safe_text(out)}")
+    say(f"  wrote {', '.join(safe_text(p.name) for p in paths)} to {safe_text(out)}")
     say(verdict.summary())
     say("Done.")
     return EXIT_OK if verdict.ok else EXIT_WRONG
@@ -257,7 +270,9 @@ REPLAY_HELP = """\
 Replay a CSV in the MuJoCo stand-in for CoppeliaSim Scene 6 (contact physics for the fingers, the
 cube and the floor; every other joint follows the CSV exactly) and say where the cube ended.  The
 cube starts at TASK's cube.initial; success means it rests on the floor within 2 cm and 10° of
-cube.goal.  --video renders the replay to an MP4 (offscreen; set MUJOCO_GL=egl on a headless machine).
+cube.goal.  --video renders the replay to an MP4 (offscreen; set MUJOCO_GL=egl on a headless machine),
+written atomically (or copied into a character device or FIFO in place); neither --video nor --still
+may be the task file or the CSV.
 --engine bullet replays in PyBullet instead (a second, independently built model); --margins also
 finds how far the cube's start may move, and the friction drop, before the cube no longer arrives.
 
@@ -308,26 +323,44 @@ Each task is a pure function of (seed, index): task i of a seed is the same what
 machine.  --scheduler ADDRESS runs the tasks on a Dask distributed cluster instead of local processes
 (start one with `dask scheduler` and `dask worker ADDRESS` on each machine, in an environment with
 this package installed; needs the cluster extra): the summary, the failure files and the exit status
-are the same as a local run of the same seed.  With --out DIR: DIR/sweep.txt (the report without
-timings), DIR/tasks.jsonl (every task's figures, one JSON line each, in task order), DIR/failures/.
+are the same as a local run of the same seed.  ADDRESS is tcp://host:port (or host:port); it is
+checked before anything connects, and a scheduler that does not answer with Dask's handshake within
+5 s (twice that in all) is an error.  N is at most 1,000,000, --obstacles at most 64.  With --out DIR:
+DIR/sweep.txt (the report without timings), DIR/tasks.jsonl (every task's figures, one JSON line each,
+in task order), DIR/failures/.
 
 exit status: 0 every task succeeded, 1 some failed, 2 bad input (or an unreachable scheduler)
 """
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from .sweep import run_sweep
+    from .feasibility import MAX_OBSTACLES
+    from .sweep import MAX_SEED, MAX_TASKS, SchedulerError, SweepOptions, parse_address, run_sweep
 
-    if args.n < 1:
-        return _fail("N: must be a positive number of tasks")
+    # every option first (nothing created, nothing connected), then the scheduler, then --out
+    if not 1 <= args.n <= MAX_TASKS:
+        return _fail(f"N: must be a number of tasks from 1 to {MAX_TASKS:,}")
     if args.seed < 0:
         return _fail("--seed: must be >= 0")
+    if args.seed > MAX_SEED:
+        return _fail(f"--seed: must be at most {MAX_SEED} (2**63 - 1)")
     if not 1 <= args.jobs <= MAX_JOBS:
         return _fail(f"--jobs: must be from 1 to {MAX_JOBS}")
+    if not 0 <= args.obstacles <= MAX_OBSTACLES:
+        return _fail(f"--obstacles: must be from 0 to {MAX_OBSTACLES}")
+    if args.engine != "mujoco" and not (args.physics or args.throw):
+        return _fail(f"--engine: {args.engine} replays only with --physics (add --physics, or drop --engine)")
     if args.obstacles and args.physics and args.engine != "mujoco":
         return _fail("--engine: bullet does not model obstacles yet; use --engine mujoco with --obstacles")
     if args.throw and args.engine != "mujoco":
         return _fail("--engine: throw tasks are replayed in MuJoCo only; drop --engine with --throw")
+    if args.out is not None and not args.out.strip():
+        return _fail("--out: the folder name is empty (write --out . for the current folder)")
+    if args.scheduler is not None:
+        try:
+            parse_address(args.scheduler)
+        except SchedulerError as exc:
+            return _fail(str(exc))
     if args.physics or args.throw:
         from .physics.bullet import import_pybullet
         from .physics.scene import MissingSimDependency, import_mujoco
@@ -338,23 +371,6 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                 import_pybullet()
         except MissingSimDependency as exc:
             return _fail(str(exc))
-    if args.out is not None and not args.out.strip():
-        return _fail("--out: the folder name is empty (write --out . for the current folder)")
-    if args.scheduler is not None:
-        from .sweep import SchedulerError, connect
-
-        try:  # reach the scheduler before any work (and before creating --out)
-            connect(args.scheduler).close()
-        except SchedulerError as exc:
-            return _fail(str(exc))
-    out = Path(args.out) if args.out else None
-    if out is not None:
-        try:
-            _prepare_dir(out)
-        except UsageError as exc:
-            return _fail(str(exc))
-    if args.obstacles < 0:
-        return _fail("--obstacles: must be >= 0")
     if args.obstacles:
         from .obstacles.planner import MissingPlanDependency, import_ompl
 
@@ -362,15 +378,36 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             import_ompl()
         except MissingPlanDependency as exc:
             return _fail(str(exc))
-    from .sweep import SchedulerError, SweepOptions
+    out = Path(args.out) if args.out else None
+    if out is not None:
+        try:
+            _check_dir(out)
+            _check_outputs(out, ("sweep.txt", "tasks.jsonl"), {})
+        except UserError as exc:
+            return _fail(str(exc))
+    if args.scheduler is not None:
+        from .sweep import connect
 
+        try:  # reach the scheduler before any work (and before creating --out)
+            connect(args.scheduler).close()
+        except SchedulerError as exc:
+            return _fail(str(exc))
+    from .files import make_parents, remove_created
+
+    created = []
     try:
-        return run_sweep(args.n, seed=args.seed, jobs=args.jobs, out=out, progress=not args.quiet,
-                         scheduler=args.scheduler,
-                         options=SweepOptions(physics=args.physics or args.throw, obstacles=args.obstacles,
-                                              throw=args.throw, engine=args.engine))
+        if out is not None:
+            created = make_parents(out, "--out")
+        status = run_sweep(args.n, seed=args.seed, jobs=args.jobs, out=out, progress=not args.quiet,
+                           scheduler=args.scheduler,
+                           options=SweepOptions(physics=args.physics or args.throw, obstacles=args.obstacles,
+                                                throw=args.throw, engine=args.engine))
+        created = []
+        return status
     except SchedulerError as exc:
         return _fail(str(exc))
+    finally:
+        remove_created(created)  # a sweep that ended early leaves no folder it made
 
 
 # --- milestones ----------------------------------------------------------------------------------
@@ -383,6 +420,9 @@ per 0.01 s, the start as line 1.  --sample gives the page's wheel controls (forw
 -0.4, 0.5) rad/s; --controls gives all nine (u1..u4, θ̇1..θ̇5) yourself.  --max-speed is next_state's
 limit (the page's second test: 5 halves each motion).  The last line printed names the chassis's
 final (φ, x, y).  Load FILE into Scene 6 (CSV Mobile Manipulation youBot) with "Play File".
+FILE is written atomically (missing folders are created); FILE may also be a character device or a
+FIFO (--out /dev/stdout, --out /dev/null, a named pipe with a reader): written into in place, as Unix
+tools do, never replaced.
 
 exit status: 0 written, 2 bad input
 """
@@ -391,21 +431,29 @@ REFERENCE_HELP = """\
 Milestone 2: the reference trajectory of TASK's end-effector — the eight segments, exactly the rows
 the control loop tracks (with trajectory.k > 1, all k·100 rows per second) — as the CSV that Scene 8
 animates: r11, r12, r13, r21, r22, r23, r31, r32, r33, px, py, pz, gripper a line.  Written to FILE
-(default: reference.csv beside the task file).
+(default: reference.csv beside the task file) atomically, or into FILE in place if it is a character
+device or a FIFO (--out /dev/stdout); FILE may not be the task file.
 
 exit status: 0 written, 2 bad input
 """
 
 
-def _write_one(path: Path, text: str) -> None:
-    from .outputs import write_files
+def _check_one(out: str, inputs: dict[str, Any] | None = None) -> None:
+    """Before any work: FILE (``--out``) can be written, and is none of ``inputs``."""
+    from .files import output_target
 
-    if path.name in ("", ".", "..") or path.is_dir():
-        raise UsageError(f"--out: {path} is a folder, not a file name")
-    parent = path.parent
-    _check_dir(parent)
-    _prepare_dir(parent)
-    write_files(parent, {path.name: text.encode()})
+    if is_dir(Path(out)):
+        raise UsageError(f"--out: {out} is a folder, not a file name")
+    output_target(out, "--out", inputs=inputs)
+
+
+def _write_one(out: str, text: str, inputs: dict[str, Any] | None = None) -> None:
+    """Write FILE through ``files.write_bytes``: atomically, missing folders created (and removed
+    again if writing fails), a device or FIFO written in place; ``OutputError`` naming --out."""
+    from .files import write_bytes
+
+    _check_one(out, inputs)
+    write_bytes(out, text.encode(), "--out", inputs=inputs)
 
 
 def cmd_drive(args: argparse.Namespace) -> int:
@@ -424,6 +472,12 @@ def cmd_drive(args: argparse.Namespace) -> int:
         return _fail("--seconds: must be more than 0 and at most 600")
     if args.max_speed is not None and not (math.isfinite(args.max_speed) and args.max_speed > 0):
         return _fail("--max-speed: must be a positive number of rad/s")
+    try:
+        _check_one(args.out)
+    except UserError as exc:
+        return _fail(str(exc))
+    if round(args.seconds / 0.01) < 1:  # one line is no motion: check and replay refuse it
+        return _fail("--seconds: at least 0.01 (one step of 0.01 s, two CSV lines)")
     start = np.zeros(12) if args.start is None else np.array(args.start, dtype=float)
     if len(start) not in (12, 13):
         return _fail(f"--start: needs 12 or 13 values (φ, x, y, J1..J5, W1..W4[, gripper]), got {len(start)}")
@@ -435,13 +489,11 @@ def cmd_drive(args: argparse.Namespace) -> int:
         return _fail("--start: 12 (or 13) finite values of at most 1e3")
     rows = drive(start, controls, args.seconds, args.max_speed)
     try:
-        _write_one(Path(args.out), drive_text(rows))
-    except UsageError as exc:
+        _write_one(args.out, drive_text(rows))
+    except UserError as exc:
         return _fail(str(exc))
-    except OSError as exc:
-        return _fail(f"--out: cannot write {args.out}: {exc.strerror or exc}")
     phi, x, y = rows[-1, :3]
-    print(f"wrote {len(rows)} lines to {args.out}")
+    print(f"wrote {len(rows)} lines to {safe_text(args.out)}")
     print(f"chassis final (φ, x, y) = ({phi:.4f} rad, {x:.4f} m, {y:.4f} m)")
     return EXIT_OK
 
@@ -449,22 +501,21 @@ def cmd_drive(args: argparse.Namespace) -> int:
 def cmd_reference(args: argparse.Namespace) -> int:
     from .milestones import reference_text
     from .simulation import reference_of
-    from .task import TaskError, load_task, task_path
+    from .task import load_task, task_path
 
+    if args.out is not None and not args.out.strip():
+        return _fail("--out: the file name is empty")
+    out = args.out if args.out is not None else str(task_path(args.task).parent / "reference.csv")
+    inputs = {"the task file": task_path(args.task)}
     try:
         task = load_task(args.task)
+        _check_one(out, inputs)
         reference = reference_of(task)
-    except TaskError as exc:
+        _write_one(out, reference_text(reference), inputs)
+    except UserError as exc:
         return _fail(str(exc))
-    out = Path(args.out) if args.out else task_path(args.task).parent / "reference.csv"
-    try:
-        _write_one(out, reference_text(reference))
-    except UsageError as exc:
-        return _fail(str(exc))
-    except OSError as exc:
-        return _fail(f"--out: cannot write {out}: {exc.strerror or exc}")
     print(f"wrote {len(reference)} reference rows ({(len(reference) - 1) * 0.01 / task.k:.2f} s, k = {task.k}) "
-          f"to {out}")
+          f"to {safe_text(out)}")
     return EXIT_OK
 
 

@@ -10,15 +10,22 @@ use them, so neither imports the other.
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 from collections.abc import Callable
 from typing import Any
 
 from .errors import UserError, safe_text
 
-__all__ = ["EXIT_USAGE", "UsageError", "OneLineParser", "fail", "run_guarded"]
+__all__ = ["EXIT_USAGE", "NEGATIVE_NUMBER", "UsageError", "OneLineParser", "fail", "run_guarded"]
 
 EXIT_USAGE = 2
+#: An argument argparse must take as a value, not an option, although it starts with "-": a negative
+#: number in any notation Python's float() reads (-1, -.5, -1e-3, -inf, -nan), or a list of them
+#: separated by commas or semicolons (``--tse-initial -1e-3,0,1,0``).  argparse's own pattern knows
+#: only -1 and -0.5.
+_NUMBER = r"(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|inf(?:inity)?|nan"
+NEGATIVE_NUMBER = re.compile(rf"^-(?:{_NUMBER})(?:[,;\s]+[+-]?(?:{_NUMBER}))*[,;]?$", re.IGNORECASE)
 
 
 class UsageError(UserError):
@@ -38,6 +45,7 @@ class OneLineParser(argparse.ArgumentParser):
                  **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self._add_arguments = add_arguments
+        self._negative_number_matcher = NEGATIVE_NUMBER  # -1e-3 and -inf are values (no option looks so)
 
     def parse_known_args(self, args: Any = None, namespace: Any = None) -> Any:  # type: ignore[override]
         if self._add_arguments is not None:
