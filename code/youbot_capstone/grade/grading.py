@@ -8,6 +8,8 @@ its CSVs are judged by this package's own code (inference, replay).
 from __future__ import annotations
 
 import base64
+import errno
+import stat
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -35,11 +37,22 @@ from .items import (
     worst,
     xerr_item,
 )
-from .layout import RESULT_NAMES, FolderFiles, Layout, NotASubmission, code_files, find_layout, folder_files
+from .layout import (
+    RESULT_NAMES,
+    FolderFiles,
+    Layout,
+    NotASubmission,
+    code_files,
+    find_layout,
+    folder_files,
+    role_of,
+)
 from .xerr import XerrSeries
 
 __all__ = ["Report", "FolderReport", "grade", "GradeError", "EMBED_LIMIT"]
 
+#: README suffixes a reviewer opens as the page's README.txt / README.pdf (Markdown is plain text).
+README_AS_ASKED = (".txt", ".pdf", ".md", "")
 EMBED_LIMIT = 12 * 2**20  # [bytes] a zip's plot or video is embedded in the HTML report up to this size
 _MIME = {".png": "image/png", ".jpg": "image/jpeg", ".jpeg": "image/jpeg", ".gif": "image/gif",
          ".svg": "image/svg+xml", ".pdf": "application/pdf", ".mp4": "video/mp4", ".webm": "video/webm",
@@ -114,10 +127,14 @@ class Report:
 
 
 def _kind(name: str) -> str | None:
-    for k in RESULT_NAMES:
-        if name.lower() == k.lower():
-            return k
-    return None
+    return role_of(name)[0]
+
+
+def _listing(folder: Path) -> list[Path]:
+    try:
+        return sorted(folder.iterdir())
+    except OSError:
+        return []
 
 
 def _media(path: Path, root: Path, embed: bool) -> Media:
@@ -132,9 +149,9 @@ def _media(path: Path, root: Path, embed: bool) -> Media:
 
 
 def grade_folder(folder: Path, name: str, root: Path, *, physics: bool, tse_initial: NDArray[np.float64],
-                 embed: bool, margins: bool = True) -> FolderReport:
+                 embed: bool, margins: bool = True, kind: str | None = "auto") -> FolderReport:
     """Grade one results folder: files, cube poses, initial error, physics, X_err, README."""
-    kind = _kind(name)
+    kind = _kind(name) if kind == "auto" else kind
     ff: FolderFiles = folder_files(folder)
     configs, why = load_csv(ff)
     facts = infer_csv(configs) if configs is not None else None
@@ -154,8 +171,8 @@ def grade_folder(folder: Path, name: str, root: Path, *, physics: bool, tse_init
         if p is not None:
             media[role] = _media(p, root, embed)
     if ff.plot is not None and ff.plot.suffix.lower() == ".pdf":  # show an image of it too, if there is one
-        image = next((q for q in sorted(folder.iterdir()) if q.suffix.lower() in (".png", ".jpg", ".jpeg", ".svg")
-                      and q.stem.lower() == ff.plot.stem.lower() and q.is_file() and not q.is_symlink()), None)
+        image = next((q for q in _listing(folder) if q.suffix.lower() in (".png", ".jpg", ".jpeg", ".svg")
+                      and q.stem.lower() == ff.plot.stem.lower() and not q.is_symlink() and q.is_file()), None)
         if image is not None:
             media["plot image"] = _media(image, root, embed)
     rel = folder.relative_to(root).as_posix() if folder != root else folder.name
@@ -167,10 +184,21 @@ def _submission_items(layout: Layout) -> list[Item]:
     r = layout.readme
     if r is None:
         items.append(Item("README", FAIL, "no README.txt or README.pdf at the top of the submission"))
-    elif r.suffix.lower() in (".txt", ".pdf"):
-        items.append(Item("README", PASS, f"{r.name} ({r.stat().st_size:,} bytes)", {"file": r.name}))
     else:
-        items.append(Item("README", WARN, f"{r.name}: the page asks for README.txt or README.pdf", {"file": r.name}))
+        try:
+            size = r.stat().st_size
+        except OSError as exc:
+            size = -1
+            items.append(Item("README", FAIL, f"found {r.name}: cannot read it ({exc.strerror or exc})",
+                              {"file": r.name}))
+        if size == 0:
+            items.append(Item("README", FAIL, f"{r.name} is empty", {"file": r.name}))
+        elif size > 0 and r.suffix.lower() in README_AS_ASKED:
+            note = "" if r.suffix.lower() in (".txt", ".pdf") else " (plain text, read as README.txt)"
+            items.append(Item("README", PASS, f"{r.name} ({size:,} bytes){note}", {"file": r.name}))
+        elif size > 0:
+            items.append(Item("README", WARN, f"{r.name}: the page asks for README.txt or README.pdf "
+                              "(read it by hand)", {"file": r.name}))
     if layout.code is None:
         items.append(Item("code", FAIL, "no code/ folder"))
     else:
@@ -183,14 +211,23 @@ def _submission_items(layout: Layout) -> list[Item]:
             items.append(Item("code", PASS, f"{layout.code.name}/: {n} source file{'s' if n > 1 else ''} ({listed}); "
                               "not run (a submission is untrusted)", {"files": counts}))
     missing = [n for n in RESULT_NAMES if n not in layout.results]
-    found = ", ".join(layout.results[n].name for n in RESULT_NAMES if n in layout.results)
+    found = ", ".join(f"{layout.results[n].name}" + (f" ({len(layout.variants[n])} variants)"
+                                                      if n in layout.variants else "")
+                      for n in RESULT_NAMES if n in layout.results)
     extra = f"; also {', '.join(layout.extra_results)} (not graded)" if layout.extra_results else ""
+    mapped = {"mapped": {n: layout.results[n].name for n in layout.results}, "missing": missing,
+              "variants": {n: [v.name for v in vs] for n, vs in layout.variants.items()}}
+    where = (layout.results_folder.name + "/") if layout.results_folder not in (None, layout.root) else ""
     if missing:
+        hint = ""
+        if layout.extra_results:
+            hint = " (a folder of another name holding the role? name it best, overshoot or newTask)"
         items.append(Item("results", FAIL, f"missing results/{', results/'.join(missing)}"
-                          + (f" (found {found})" if found else "") + extra, {"missing": missing}))
+                          + (f" (found {found})" if found else "") + extra + hint
+                          + (f" ({'; '.join(layout.notes)})" if layout.notes else ""), mapped))
     else:
-        items.append(Item("results", WARN if layout.notes else PASS, f"results/: {found}{extra}"
-                          + (f" ({'; '.join(layout.notes)})" if layout.notes else ""), {"missing": []}))
+        items.append(Item("results", PASS, f"{where or 'results/'}: {found}{extra}"
+                          + (f" ({'; '.join(layout.notes)})" if layout.notes else ""), mapped))
     return items
 
 
@@ -199,8 +236,14 @@ def _grade_layout(layout: Layout, display: str, source: str, *, physics: bool,
     embed = source == "zip"
     if layout.kind == "submission":
         items = _submission_items(layout)
-        folders = [grade_folder(layout.results[n], n, layout.root, physics=physics, tse_initial=tse_initial,
-                                embed=embed, margins=margins) for n in RESULT_NAMES if n in layout.results]
+        folders = []
+        for n in RESULT_NAMES:
+            if n not in layout.results:
+                continue
+            for sub in layout.variants.get(n, [layout.results[n]]):
+                label = n if sub == layout.results[n] else f"{n}/{sub.name}"
+                folders.append(grade_folder(sub, label, layout.root, physics=physics, tse_initial=tse_initial,
+                                            embed=embed, margins=margins, kind=n))
     else:
         items = []
         folders = [grade_folder(layout.root, layout.root.name, layout.root.parent, physics=physics,
@@ -222,13 +265,18 @@ def grade(path: str | Path, *, physics: bool = True, tse_initial: npt.ArrayLike 
     start = time.perf_counter()
     p = Path(path)
     T = PAGE_TSE_INITIAL if tse_initial is None else np.asarray(tse_initial, dtype=float)
-    if not p.exists():
-        raise GradeError(f"{p}: no such file or folder")
     try:
-        if p.is_dir():
+        st = p.lstat()
+    except OSError as exc:
+        raise GradeError(f"{p}: {'no such file or folder' if exc.errno == errno.ENOENT else exc.strerror or exc}"
+                         ) from None
+    try:
+        if stat.S_ISLNK(st.st_mode):
+            st = p.stat()  # PATH itself may be a link the user made; inside it no link is followed
+        if stat.S_ISDIR(st.st_mode):
             report = _grade_layout(find_layout(p), str(p), "folder", physics=physics, tse_initial=T,
                                    margins=margins)
-        elif p.is_file():
+        elif stat.S_ISREG(st.st_mode):
             with unpacked(p) as root:
                 try:
                     layout = find_layout(root)
@@ -240,6 +288,9 @@ def grade(path: str | Path, *, physics: bool = True, tse_initial: npt.ArrayLike 
             raise GradeError(f"{p}: not a file or folder")
     except (ArchiveError, NotASubmission) as exc:
         raise GradeError(str(exc)) from None
+    except OSError as exc:
+        where = f" ({exc.filename})" if getattr(exc, "filename", None) else ""
+        raise GradeError(f"{p}: cannot read{where}: {exc.strerror or exc}") from None
     report.elapsed_s = time.perf_counter() - start
     return report
 
