@@ -130,6 +130,17 @@ def _kind(name: str) -> str | None:
     return role_of(name)[0]
 
 
+def _reference_rows(ff: FolderFiles) -> NDArray[np.float64] | None:
+    from .tables import TableError, read_table
+
+    if ff.reference is None:
+        return None
+    try:
+        return read_table(ff.reference).values
+    except TableError:
+        return None
+
+
 def _listing(folder: Path) -> list[Path]:
     try:
         return sorted(folder.iterdir())
@@ -161,7 +172,7 @@ def grade_folder(folder: Path, name: str, root: Path, *, physics: bool, tse_init
         files_item(ff, duration),
         scene6_item(configs, why, facts),
         cube_poses_item(kind, facts, why),
-        initial_error_item(configs, why, tse_initial, series),
+        initial_error_item(configs, why, tse_initial, series, _reference_rows(ff)),
         physics_item(kind, configs, why, facts, run=physics, margins=margins),
         xerr_item(kind, series, xwhy, facts, ff),
         readme_item(kind, ff, facts),

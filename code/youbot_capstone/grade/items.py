@@ -21,7 +21,8 @@ from ..csv_io import CSVError, validate_configs
 from .infer import DEFAULT_CUBE_GOAL, DEFAULT_CUBE_INITIAL, CsvFacts, initial_error, pose_distance
 from .layout import FolderFiles
 from .readme import README_POSITION, README_YAW, find_pose, mentions_controller, numbers, readme_text
-from .xerr import CONVERGED, XerrSeries, analyse, fmt_time, time_base
+from ..lie import se3_exp
+from .xerr import CONVERGED, XerrSeries, analyse, fmt_time, robust_start, time_base
 
 __all__ = ["Item", "PASS", "WARN", "FAIL", "SKIP", "worst", "files_item", "scene6_item", "cube_poses_item",
            "initial_error_item", "xerr_item", "readme_item", "physics_item", "load_csv", "load_xerr", "THRESHOLDS",
@@ -310,30 +311,85 @@ def cube_poses_item(kind: str | None, facts: CsvFacts | None, why: str | None) -
     return Item("cube poses", PASS, said, fig)
 
 
+def _xerr_start_error(e: NDArray[np.float64]) -> tuple[float, float]:
+    """(position error [m], angle [rad]) that the twist X_err = (ω, v) stands for: exp([X_err]) = X⁻¹X_d."""
+    T = se3_exp(np.asarray(e, dtype=float))
+    return float(np.linalg.norm(T[:3, 3])), float(np.linalg.norm(e[:3]))
+
+
 def initial_error_item(configs: NDArray[np.float64] | None, why: str | None, Tse_initial: NDArray[np.float64],
-                       series: XerrSeries | None) -> Item:
-    """{e} at the first line against T_se,initial: at least 0.2 m and 30°."""
-    if configs is None:
+                       series: XerrSeries | None, reference: NDArray[np.float64] | None = None) -> Item:
+    """At least 0.2 m and 30° between {e} at the start and the reference's first pose, from the evidence.
+
+    Witnesses: the CSV's first line against T_se,initial (the page's, or ``--tse-initial``); the X_err
+    file's first trusted row (the error at t = 0 by the page's definition, against the submission's
+    own reference); the first row of a reference trajectory found in the folder.  The X_err row
+    decides when it is readable (it is the page's quantity; a CSV may start one step late); the CSV's
+    first line when there is no X_err file.  Disagreement between them is said.
+    """
+    if configs is None and series is None:
         return Item("initial error", FAIL, f"cannot judge: {why}")
-    pos, ang = initial_error(configs[0], Tse_initial)
-    fig: dict[str, Any] = {"position_m": pos, "angle_deg": math.degrees(ang)}
-    said = f"{pos:.3f} m and {math.degrees(ang):.1f}° from T_se,initial at the first line"
+    fig: dict[str, Any] = {}
+    said: list[str] = []
+    csv_w = None
+    if configs is not None:
+        csv_w = initial_error(configs[0], Tse_initial)
+        fig.update(position_m=csv_w[0], angle_deg=math.degrees(csv_w[1]))
+        said.append(f"the CSV's first line is {csv_w[0]:.3f} m and {math.degrees(csv_w[1]):.1f}° from T_se,initial")
+    if reference is not None and configs is not None:
+        T_ref = np.eye(4)
+        T_ref[:3, :3] = reference[0, :9].reshape(3, 3)
+        T_ref[:3, 3] = reference[0, 9:12]
+        ref_w = initial_error(configs[0], T_ref)
+        fig["reference_first_row"] = {"position_m": ref_w[0], "angle_deg": math.degrees(ref_w[1])}
+        said.append(f"{ref_w[0]:.3f} m and {math.degrees(ref_w[1]):.1f}° from the reference file's first row")
+    x_w = None
     if series is not None and len(series.E):
-        e0 = series.E[0]
-        fig["xerr_first_row"] = {"omega_deg": math.degrees(float(np.linalg.norm(e0[:3]))),
-                                 "v_m": float(np.linalg.norm(e0[3:]))}
-        said += (f" (the X_err file starts at |ω| {fig['xerr_first_row']['omega_deg']:.1f}°, "
-                 f"|v| {fig['xerr_first_row']['v_m']:.3f} m)")
+        with np.errstate(all="ignore"):
+            first = robust_start(np.linalg.norm(series.E, axis=1))
+        e0 = series.E[first]
+        x_w = _xerr_start_error(e0)
+        swapped = _xerr_start_error(np.concatenate([e0[3:], e0[:3]]))
+        fig["xerr_first_row"] = {"row": first, "omega_deg": math.degrees(x_w[1]), "v_m": float(np.linalg.norm(e0[3:])),
+                                 "position_m": x_w[0]}
+        order = ""
+        if csv_w is not None and not _agree(x_w, csv_w) and _agree(swapped, csv_w):
+            x_w, order = swapped, " (columns read as (v, ω): that order matches the CSV)"
+            fig["xerr_first_row"]["order"] = "v, omega"
+        said.append(f"the X_err file's {'first' if first == 0 else 'second'} row stands for {x_w[0]:.3f} m and "
+                    f"{math.degrees(x_w[1]):.1f}°{order}" + (" (row 0 unlike the next, set aside)" if first else ""))
+    if x_w is not None:
+        decided, witness = x_w, "X_err's first row"
+        if x_w[0] < 0.02 and x_w[1] < math.radians(2.0) and csv_w is not None and (
+                csv_w[0] >= MIN_INITIAL_POSITION or csv_w[1] >= MIN_INITIAL_ANGLE):
+            fig["witness"] = witness
+            return Item("initial error", FAIL, f"{'; '.join(said)}: the X_err file starts at zero, so the "
+                        "reference starts where the robot is: there is no initial error for the controller to "
+                        f"remove (the page asks for {MIN_INITIAL_POSITION} m and "
+                        f"{math.degrees(MIN_INITIAL_ANGLE):.0f}° from the reference's first pose)", fig)
+        if csv_w is not None and not _agree(x_w, csv_w):
+            said.append("the two disagree: the reference does not start at this T_se,initial")
+    else:
+        decided, witness = csv_w, "the CSV's first line"
+    fig["witness"] = witness
+    pos, ang = decided
+    fig.update(decided_position_m=pos, decided_angle_deg=math.degrees(ang))
     short = []
     if pos < MIN_INITIAL_POSITION:
         short.append(f"position below {MIN_INITIAL_POSITION} m")
     if ang < MIN_INITIAL_ANGLE:
         short.append(f"orientation below {math.degrees(MIN_INITIAL_ANGLE):.0f}°")
+    text = f"{'; '.join(said)}; {witness} decides: {pos:.3f} m and {math.degrees(ang):.1f}°"
     if short:
-        return Item("initial error", FAIL, f"{said}: {' and '.join(short)} (the page asks for at least "
+        return Item("initial error", FAIL, f"{text}: {' and '.join(short)} (the page asks for at least "
                     f"{MIN_INITIAL_POSITION} m and {math.degrees(MIN_INITIAL_ANGLE):.0f}°)", fig)
-    return Item("initial error", PASS, f"{said} (≥ {MIN_INITIAL_POSITION} m and "
+    return Item("initial error", PASS, f"{text} (≥ {MIN_INITIAL_POSITION} m and "
                 f"{math.degrees(MIN_INITIAL_ANGLE):.0f}°)", fig)
+
+
+def _agree(a: tuple[float, float], b: tuple[float, float]) -> bool:
+    """Two (position, angle) witnesses tell the same story: within 3 cm and 3° (a step or two of motion)."""
+    return abs(a[0] - b[0]) <= 0.03 and abs(a[1] - b[1]) <= math.radians(3.0)
 
 
 # --- X_err ---------------------------------------------------------------------------------------
@@ -363,8 +419,10 @@ def xerr_item(kind: str | None, series: XerrSeries | None, why: str | None, fact
     where = f"first grasp at {fmt_time(grasp)}" if grasp is not None else "no grasp in the CSV"
     settled = (f"≤ {CONVERGED} from {conv:.2f} s on" if conv is not None
                else f"not ≤ {CONVERGED} for good before the grasp")
+    if a["start_row"]:
+        read += ", row 0 unlike the next ones set aside"
     said = (f"{read}; |X_err| {a['initial_norm']:.3f} at the start, {settled} ({where}); "
-            f"overshoot {100 * over:.1f} % ({a['overshoot_component']}), {cross} zero crossing"
+            f"overshoot {100 * over:.1f} % of the initial |X_err| ({a['overshoot_component']}), {cross} zero crossing"
             f"{'' if cross == 1 else 's'}")
     found: list[tuple[str, str]] = []  # (verdict, why)
     if kind == "best":
