@@ -48,23 +48,35 @@ exit status: 0 every item PASS or WARN, 1 some item FAIL, 2 not a submission or 
 
 def add_grade_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """Add the grade options to ``parser`` and return it."""
-    parser.add_argument("path", metavar="PATH", help="a submission folder or .zip, or one results folder")
-    parser.add_argument("--json", action="store_true", help="end with one JSON line holding every item")
+    parser.add_argument("path", metavar="PATH", help="a submission folder or .zip, one results folder, or a folder "
+                        "of many submissions (zips or folders: one line each, a summary table)")
+    parser.add_argument("--json", action="store_true", help="end with one JSON line holding every item "
+                        "(on exit 2 too: {\"error\": ...})")
     parser.add_argument("--html", metavar="FILE", type=Path, default=None,
                         help="also write a self-contained HTML report (plots inline) to FILE")
     parser.add_argument("--no-physics", action="store_true", help="skip the physics replays (fast)")
     parser.add_argument("--no-margins", action="store_true",
                         help="replay each CSV once only: skip the 5 mm robustness probe (4 more replays a CSV)")
+    parser.add_argument("--engine", default="mujoco", metavar="ENGINE",
+                        help="the physics engine that judges (default mujoco; others as replay --engine offers)")
+    parser.add_argument("--jobs", "-j", type=int, default=None, metavar="J",
+                        help="run the replays in J local processes (default: the CPU count, at most 4)")
+    parser.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                        help="run the replays on the Dask cluster at ADDRESS (tcp://host:port), as sweep does")
     parser.add_argument("--tse-initial", metavar="NUMBER", nargs="+", default=None,
                         help="T_se,initial as 16 (or 12: the top three rows) numbers, row by row, "
                              "separated by commas or spaces (default: the page's)")
     return parser
 
 
-def _fail(message: str) -> int:
+def _fail(message: str, as_json: bool = False) -> int:
     from ..errors import safe_text
 
     print(f"error: {safe_text(message)}", file=sys.stderr, flush=True)
+    if as_json:
+        import json
+
+        print(json.dumps({"error": safe_text(message), "exit_status": EXIT_USAGE}))
     return EXIT_USAGE
 
 
@@ -94,38 +106,103 @@ def parse_tse(tokens: list[str]) -> Any:
 
 def run_grade(args: argparse.Namespace) -> int:
     """Grade ``args.path`` and print the report; 0 no FAIL, 1 a FAIL, 2 bad input (one line)."""
-    from .grading import GradeError, grade
-    from .report import html_report, json_line, text_report, write_html
+    import os
 
+    from .grading import GradeError
+
+    as_json = bool(getattr(args, "json", False))
     tse = None
     if args.tse_initial is not None:
         try:
             tse = parse_tse(args.tse_initial)
         except ValueError as exc:
-            return _fail(f"--tse-initial: {exc}")
+            return _fail(f"--tse-initial: {exc}", as_json)
+    jobs = getattr(args, "jobs", None)
+    if jobs is not None and not 1 <= jobs <= 256:
+        return _fail(f"--jobs: must be 1 to 256, got {jobs}", as_json)
+    if jobs is None:
+        jobs = max(1, min(4, os.cpu_count() or 1))
+    engine = getattr(args, "engine", "mujoco") or "mujoco"
+    if not args.no_physics:
+        from ..physics.core import ENGINES
+
+        if engine not in ENGINES:
+            return _fail(f"--engine: must be one of {', '.join(sorted(ENGINES))}, got {engine!r}", as_json)
     html = args.html
     if html is not None:
         if html.is_dir():
-            return _fail(f"--html: {html} is a folder")
+            return _fail(f"--html: {html} is a folder", as_json)
         parent = html.parent if str(html.parent) else Path(".")
         if not parent.is_dir():
-            return _fail(f"--html: no folder {parent} to write {html.name} into")
+            return _fail(f"--html: no folder {parent} to write {html.name} into", as_json)
+    client = None
+    if getattr(args, "scheduler", None) is not None and not args.no_physics:
+        from ..sweep import SchedulerError, connect
+
+        try:
+            client = connect(args.scheduler)
+        except SchedulerError as exc:
+            return _fail(str(exc), as_json)
     try:
-        report = grade(args.path, physics=not args.no_physics, tse_initial=tse, margins=not args.no_margins)
-    except GradeError as exc:
-        return _fail(str(exc))
+        from .many import is_class_folder
+
+        path = Path(args.path)
+        try:
+            many = path.is_dir() and not path.is_symlink() and is_class_folder(path)
+        except OSError:
+            many = False
+        options = {"physics": not args.no_physics, "tse_initial": tse, "margins": not args.no_margins,
+                   "engine": engine, "jobs": jobs, "client": client}
+        if many:
+            return _run_class(path, options, html, as_json)
+        from .grading import grade
+
+        try:
+            report = grade(args.path, **options)
+        except GradeError as exc:
+            return _fail(str(exc), as_json)
+    finally:
+        if client is not None:
+            client.close()
+    from .report import html_report, json_line, text_report, write_html
+
     print(text_report(report))
     if html is not None:
         try:
             write_html(html, html_report(report))
         except OSError as exc:
-            return _fail(f"--html: cannot write {html}: {exc.strerror or exc}")
+            return _fail(f"--html: cannot write {html}: {exc.strerror or exc}", as_json)
         from ..errors import safe_text
 
         print(f"report: {safe_text(html)}")
-    if args.json:
+    if as_json:
         print(json_line(report))
     return report.exit_code
+
+
+def _run_class(path: Path, options: dict[str, Any], html: Path | None, as_json: bool) -> int:
+    import json
+
+    from ..errors import safe_text
+    from .many import class_html_index, class_json, class_text, grade_class
+    from .report import _clean, html_report, write_html
+
+    cr = grade_class(path, **options)
+    print(class_text(cr))
+    if html is not None:
+        links = []
+        try:
+            for n, r in enumerate(cr.reports, start=1):
+                page = html.with_name(f"{html.stem}-{n:03d}.html")
+                write_html(page, html_report(r))
+                links.append(page.name)
+            write_html(html, class_html_index(cr, links))
+        except OSError as exc:
+            return _fail(f"--html: cannot write {html}: {exc.strerror or exc}", as_json)
+        print(f"report: {safe_text(html)} (and {len(links)} pages beside it)")
+    if as_json:
+        print(json.dumps(_clean(class_json(cr)), ensure_ascii=False, allow_nan=False))
+    return cr.exit_code
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -27,11 +27,14 @@ from .items import (
     WARN,
     Item,
     cube_poses_item,
+    SKIP,
+    PhysicsPlan,
     files_item,
     initial_error_item,
     load_csv,
     load_xerr,
     physics_item,
+    physics_plan,
     readme_item,
     scene6_item,
     worst,
@@ -84,6 +87,7 @@ class FolderReport:
     xerr: XerrSeries | None = None
     facts: CsvFacts | None = None
     media: dict[str, Media] = field(default_factory=dict)  #: "plot", "video" (when present)
+    plan: PhysicsPlan | None = field(default=None, repr=False)  #: the replay still to run for the physics item
 
     @property
     def verdict(self) -> str:
@@ -106,6 +110,8 @@ class Report:
     physics: bool
     elapsed_s: float = 0.0
     notes: list[str] = field(default_factory=list)
+    margins: bool = True
+    engine: str = "mujoco"
 
     @property
     def verdict(self) -> str:
@@ -121,7 +127,8 @@ class Report:
 
     def to_dict(self) -> dict[str, Any]:
         return {"path": self.path, "source": self.source, "kind": self.kind, "verdict": self.verdict,
-                "exit_status": self.exit_code, "physics": self.physics, "counts": self.counts(),
+                "exit_status": self.exit_code, "physics": self.physics, "engine": self.engine,
+                "counts": self.counts(),
                 "elapsed_s": round(self.elapsed_s, 3), "notes": list(self.notes),
                 "items": [i.to_dict() for i in self.items], "folders": [f.to_dict() for f in self.folders]}
 
@@ -160,7 +167,7 @@ def _media(path: Path, root: Path, embed: bool) -> Media:
 
 
 def grade_folder(folder: Path, name: str, root: Path, *, physics: bool, tse_initial: NDArray[np.float64],
-                 embed: bool, margins: bool = True, kind: str | None = "auto") -> FolderReport:
+                 embed: bool, margins: bool = True, kind: str | None = "auto", engine: str = "mujoco") -> FolderReport:
     """Grade one results folder: files, cube poses, initial error, physics, X_err, README."""
     kind = _kind(name) if kind == "auto" else kind
     ff: FolderFiles = folder_files(folder)
@@ -173,7 +180,7 @@ def grade_folder(folder: Path, name: str, root: Path, *, physics: bool, tse_init
         scene6_item(configs, why, facts),
         cube_poses_item(kind, facts, why),
         initial_error_item(configs, why, tse_initial, series, _reference_rows(ff)),
-        physics_item(kind, configs, why, facts, run=physics, margins=margins),
+        physics_plan(kind, configs, why, facts, run=physics, engine=engine),
         xerr_item(kind, series, xwhy, facts, ff),
         readme_item(kind, ff, facts),
     ]
@@ -187,7 +194,10 @@ def grade_folder(folder: Path, name: str, root: Path, *, physics: bool, tse_init
         if image is not None:
             media["plot image"] = _media(image, root, embed)
     rel = folder.relative_to(root).as_posix() if folder != root else folder.name
-    return FolderReport(name, kind, rel, items, series, facts, media)
+    plan = items[4] if isinstance(items[4], PhysicsPlan) else None
+    if plan is not None:
+        items[4] = Item("physics", SKIP, "not replayed yet")
+    return FolderReport(name, kind, rel, items, series, facts, media, plan)
 
 
 def _submission_items(layout: Layout) -> list[Item]:
@@ -243,7 +253,7 @@ def _submission_items(layout: Layout) -> list[Item]:
 
 
 def _grade_layout(layout: Layout, display: str, source: str, *, physics: bool,
-                  tse_initial: NDArray[np.float64], margins: bool) -> Report:
+                  tse_initial: NDArray[np.float64], margins: bool, engine: str = "mujoco") -> Report:
     embed = source == "zip"
     if layout.kind == "submission":
         items = _submission_items(layout)
@@ -254,25 +264,37 @@ def _grade_layout(layout: Layout, display: str, source: str, *, physics: bool,
             for sub in layout.variants.get(n, [layout.results[n]]):
                 label = n if sub == layout.results[n] else f"{n}/{sub.name}"
                 folders.append(grade_folder(sub, label, layout.root, physics=physics, tse_initial=tse_initial,
-                                            embed=embed, margins=margins, kind=n))
+                                            embed=embed, margins=margins, kind=n, engine=engine))
     else:
         items = []
         folders = [grade_folder(layout.root, layout.root.name, layout.root.parent, physics=physics,
-                                tse_initial=tse_initial, embed=embed, margins=margins)]
-    return Report(display, source, layout.kind, items, folders, physics, notes=list(layout.notes))
+                                tse_initial=tse_initial, embed=embed, margins=margins, engine=engine)]
+    return Report(display, source, layout.kind, items, folders, physics, notes=list(layout.notes),
+                  margins=margins, engine=engine)
 
 
 def grade(path: str | Path, *, physics: bool = True, tse_initial: npt.ArrayLike | None = None,
-          margins: bool = True) -> Report:
+          margins: bool = True, engine: str = "mujoco", jobs: int = 1, client: Any = None) -> Report:
     """Grade ``path``: a submission folder or .zip, or one results folder.
 
-    ``physics`` replays each CSV; ``margins`` then also probes each success for a 5 mm robustness margin.
+    ``physics`` replays each CSV in ``engine``; ``margins`` then also probes each success for a 5 mm
+    robustness margin.  The replays run in ``jobs`` local processes, or on the Dask ``client``.
 
     Raises GradeError (one line) when ``path`` is not a submission, or a zip is refused.
 
     Example Input: ``grade("submission.zip", physics=False)``
     Output: ``Report(verdict="PASS", folders=[best, overshoot, newTask], ...)``
     """
+    start = time.perf_counter()
+    report = _read(path, physics=physics, tse_initial=tse_initial, margins=margins, engine=engine)
+    resolve_physics([report], jobs=jobs, client=client)
+    report.elapsed_s = time.perf_counter() - start
+    return report
+
+
+def _read(path: str | Path, *, physics: bool, tse_initial: npt.ArrayLike | None, margins: bool,
+          engine: str) -> Report:
+    """A report with every item but physics judged (its replays planned on the folders)."""
     start = time.perf_counter()
     p = Path(path)
     T = PAGE_TSE_INITIAL if tse_initial is None else np.asarray(tse_initial, dtype=float)
@@ -286,7 +308,7 @@ def grade(path: str | Path, *, physics: bool = True, tse_initial: npt.ArrayLike 
             st = p.stat()  # PATH itself may be a link the user made; inside it no link is followed
         if stat.S_ISDIR(st.st_mode):
             report = _grade_layout(find_layout(p), str(p), "folder", physics=physics, tse_initial=T,
-                                   margins=margins)
+                                   margins=margins, engine=engine)
         elif stat.S_ISREG(st.st_mode):
             with unpacked(p) as root:
                 try:
@@ -294,16 +316,47 @@ def grade(path: str | Path, *, physics: bool = True, tse_initial: npt.ArrayLike 
                 except NotASubmission:
                     raise GradeError(f"{p}: not a submission (no results/ folder) and not a results folder "
                                      "(no Scene 6 CSV of 13 numbers a line)") from None
-                report = _grade_layout(layout, str(p), "zip", physics=physics, tse_initial=T, margins=margins)
+                report = _grade_layout(layout, str(p), "zip", physics=physics, tse_initial=T, margins=margins,
+                                       engine=engine)
         else:
             raise GradeError(f"{p}: not a file or folder")
     except (ArchiveError, NotASubmission) as exc:
         raise GradeError(str(exc)) from None
     except OSError as exc:
-        where = f" ({exc.filename})" if getattr(exc, "filename", None) else ""
-        raise GradeError(f"{p}: cannot read{where}: {exc.strerror or exc}") from None
+        raise GradeError(f"{p}: cannot read: {exc.strerror or exc}") from None
     report.elapsed_s = time.perf_counter() - start
     return report
+
+
+def resolve_physics(reports: list[Report], *, jobs: int = 1, client: Any = None) -> None:
+    """Run every planned replay of ``reports`` together and fill in their physics items."""
+    from .items import MARGIN_TOLERANCE, MARGIN_WARN
+    from .replays import DIRECTIONS, ReplayJob, run_replays
+
+    folders = [f for r in reports for f in r.folders if f.plan is not None]
+    margins = {id(f): r.margins for r in reports for f in r.folders}
+    work: list[ReplayJob] = []
+    for i, f in enumerate(folders):
+        plan = f.plan
+        work.append(ReplayJob(i, plan.task, plan.configs, plan.engine))
+        if margins[id(f)]:
+            work.extend(ReplayJob(i, plan.task, plan.configs, plan.engine, d, MARGIN_WARN, MARGIN_TOLERANCE)
+                        for d in DIRECTIONS)
+    if not work:
+        return
+
+    def keep(job: ReplayJob, plain: dict[int, Any]) -> bool:
+        r = plain.get(job.folder)
+        return r is not None and not isinstance(r, Exception) and physics_item(folders[job.folder].plan, r,
+                                                                               None).verdict in (PASS, WARN)
+
+    results = run_replays(work, workers=jobs, client=client, keep=keep)
+    for i, f in enumerate(folders):
+        mine = [(job, res) for job, res in zip(work, results, strict=True) if job.folder == i]
+        plain = next(res for job, res in mine if job.direction is None)
+        probes = [res for job, res in mine if job.direction is not None and res is not None]
+        f.items[4] = physics_item(f.plan, plain, probes if margins[id(f)] and probes else None)
+        f.plan = None
 
 
 def overall_line(report: Report) -> str:

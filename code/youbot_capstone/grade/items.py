@@ -18,15 +18,25 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..csv_io import CSVError, validate_configs
+from ..youbot import CUBE_SIZE
 from .infer import DEFAULT_CUBE_GOAL, DEFAULT_CUBE_INITIAL, CsvFacts, initial_error, pose_distance
 from .layout import FolderFiles
-from .readme import README_POSITION, README_YAW, find_pose, mentions_controller, numbers, readme_text
+from .readme import (
+    README_GOAL,
+    README_START,
+    README_YAW,
+    find_pose,
+    mentions_controller,
+    mostly_words,
+    numbers,
+    readme_text,
+)
 from ..lie import se3_exp
 from .xerr import CONVERGED, XerrSeries, analyse, fmt_time, robust_start, time_base
 
 __all__ = ["Item", "PASS", "WARN", "FAIL", "SKIP", "worst", "files_item", "scene6_item", "cube_poses_item",
-           "initial_error_item", "xerr_item", "readme_item", "physics_item", "load_csv", "load_xerr", "THRESHOLDS",
-           "task_for"]
+           "initial_error_item", "xerr_item", "readme_item", "physics_item", "physics_plan", "PhysicsPlan",
+           "load_csv", "load_xerr", "THRESHOLDS", "task_for", "broken_csv", "goal_offset", "ENGINE_NAMES"]
 
 PASS, WARN, FAIL, SKIP = "PASS", "WARN", "FAIL", "SKIP"
 _RANK = {SKIP: 0, PASS: 1, WARN: 2, FAIL: 3}
@@ -40,8 +50,9 @@ BEST_MAX = 0.05  # best: over 2 % a WARN, over 5 % visible overshoot: FAIL
 OVERSHOOT_VISIBLE = 0.05  # overshoot: at least 5 % past zero
 OSCILLATION_CROSSINGS = 2  # overshoot: past zero and back again (else WARN)
 BEST_PARTWAY = 0.5  # best: converged within the first half of the time before the first grasp
+RELEASE_TILT_DEG = 10.0  # [°] a cube let go tilted more than this is not put down flat
 MAX_REPLAY_LINES = 30_000  # a longer CSV (5 min) is not replayed: an untrusted input must not take hours
-MARGIN_WARN = 0.005  # [m] issue 14: WARN when the smallest physics margin is below 5 mm
+MARGIN_WARN = 0.005  # [m] WARN when the smallest physics margin is below 5 mm
 MARGIN_TOLERANCE = 0.001  # [m] resolution of the margin's bisection when it is below MARGIN_WARN
 
 THRESHOLDS = {
@@ -59,6 +70,13 @@ THRESHOLDS = {
     "best_partway_fraction": BEST_PARTWAY,
     "max_replay_lines": MAX_REPLAY_LINES,
     "margin_warn_m": MARGIN_WARN,
+    "physics_pass_offset_m": CUBE_SIZE / 2,
+    "physics_pass_yaw_deg": 10.0,
+    "physics_warn_offset_m": CUBE_SIZE,
+    "physics_warn_yaw_deg": 20.0,
+    "jump_m": 0.10,
+    "readme_start_m": README_START,
+    "readme_goal_m": README_GOAL,
 }
 
 
@@ -256,11 +274,50 @@ def scene6_item(configs: NDArray[np.float64] | None, why: str | None, facts: Csv
     fig = v.to_dict()
     judged = [r for r in v.results if r.required]
     where = "the cube where the CSV takes and puts it" if have else "the default cube poses (none inferred)"
-    if not v.ok:
-        return Item("Scene 6 rules", FAIL, f"check --scene6 with {where}: " + "; ".join(v.problems), fig)
+    broken = broken_csv(configs)
+    held_open = next((r for r in v.results if r.name == "held_open"), None)
+    if held_open is not None and held_open.figure is not None and held_open.limit is not None \
+            and held_open.figure < held_open.limit and facts is not None and facts.release_line is not None \
+            and facts.release_line + held_open.figure >= len(configs):
+        broken.append(f"the gripper opens at line {facts.release_line}, {int(held_open.figure)} line"
+                      f"{'' if held_open.figure == 1 else 's'} before the CSV ends: Scene 6 never finishes "
+                      f"putting the cube down (an opening takes {int(held_open.limit)} lines)")
+    fig["broken"] = broken
+    if not v.ok or broken:
+        return Item("Scene 6 rules", FAIL, f"check --scene6 with {where}: " + "; ".join(broken + v.problems), fig)
     shown = [r.message for r in judged if r.name in ("gripper_events", "held_closed", "finger_overlap")]
     return Item("Scene 6 rules", PASS, f"check --scene6 with {where}: {len(judged)} rules pass"
                 + (f" ({'; '.join(shown)})" if shown else ""), fig)
+
+
+JUMP_POSITION = 0.10  # [m] {e} or the chassis moving this far in one 0.01 s line (10 m/s) is a broken CSV
+
+
+def broken_csv(configs: NDArray[np.float64]) -> list[str]:
+    """What shows a CSV was cut short or never filled: trailing all-zero lines, a jump between two lines.
+
+    A jump is {e} or the chassis moving more than ``JUMP_POSITION`` in one line (no robot does 10 m/s;
+    angles are not used: a CSV may wrap them by 2π).
+
+    Example Input: ``broken_csv(np.vstack([C[:1500], np.zeros((1, 13))]))``
+    Output: ``["the last line is all zeros (an array never filled?)", "the CSV jumps at line 1500: ..."]``
+    """
+    C = np.asarray(configs, dtype=float)
+    out = []
+    zero = np.all(C == 0.0, axis=1)
+    if zero[-1] and not zero.all():
+        n = int(len(zero) - np.flatnonzero(~zero)[-1] - 1)
+        out.append(f"the last {n} line{'s are' if n > 1 else ' is'} all zeros (an array never filled?)")
+    from ..youbot import end_effector_poses
+
+    with np.errstate(all="ignore"):
+        p = end_effector_poses(C)[:, :3, 3]
+        step = np.maximum(np.linalg.norm(np.diff(p, axis=0), axis=1), np.linalg.norm(np.diff(C[:, 1:3], axis=0), axis=1))
+    if len(step) and float(step.max()) > JUMP_POSITION:
+        i = int(np.argmax(step))
+        out.append(f"the CSV jumps at line {i + 1}: {1000 * float(step[i]):.0f} mm in one 0.01 s line "
+                   "(cut short or pasted together?)")
+    return out
 
 
 def cube_poses_item(kind: str | None, facts: CsvFacts | None, why: str | None) -> Item:
@@ -284,6 +341,11 @@ def cube_poses_item(kind: str | None, facts: CsvFacts | None, why: str | None) -
             f" (θ modulo 90°)")
     if len(facts.events) > 2:
         said += f"; {len(facts.events)} gripper changes"
+    if facts.release_height_m is not None and (abs(facts.release_height_m - CUBE_SIZE / 2) > CUBE_SIZE / 2
+                                               or (facts.release_tilt_deg or 0.0) > RELEASE_TILT_DEG):
+        return Item("cube poses", FAIL, f"{said}; but the cube is let go {1000 * facts.release_height_m:.0f} mm "
+                    f"above the floor (its centre rests at {1000 * CUBE_SIZE / 2:.0f} mm), tilted "
+                    f"{facts.release_tilt_deg:.0f}°: not put down", fig)
 
     def within(d: float, y: float, lim: tuple[float, float]) -> bool:
         return d <= lim[0] and y <= lim[1]
@@ -457,29 +519,36 @@ def xerr_item(kind: str | None, series: XerrSeries | None, why: str | None, fact
 
 
 def readme_item(kind: str | None, ff: FolderFiles, facts: CsvFacts | None) -> Item:
-    """best/overshoot: controller and gains named; newTask: the cube's poses named, as the CSV shows them."""
+    """best/overshoot: controller and gains named; newTask: the cube's poses named, as the CSV shows them.
+
+    A README whose text cannot be read (a PDF without pypdf, custom-encoded fonts, a binary file) or is
+    not mostly words is a WARN asking for a reading by hand: nothing is judged from it.
+    """
     if ff.readme is None:
         return Item("README", FAIL, "no README in the folder")
     text = readme_text(ff.readme)
-    letters = sum(ch.isalpha() for ch in text)
-    if letters < 20:
-        return Item("README", WARN, f"{ff.readme.name}: no readable text (a PDF with embedded fonts?): "
-                    "read it by hand")
+    if text.problem:
+        return Item("README", WARN, f"{ff.readme.name}: {text.problem}: read it by hand", {"readable": False})
+    if not mostly_words(text):
+        return Item("README", WARN, f"{ff.readme.name}: its text is not mostly words (a PDF with embedded "
+                    "fonts? a scan?): read it by hand", {"readable": False})
     controller, gains = mentions_controller(text)
     missing = [w for w, ok in (("the controller type", controller), ("the gains", gains)) if not ok]
-    fig: dict[str, Any] = {"controller": controller, "gains": gains}
+    fig: dict[str, Any] = {"controller": controller, "gains": gains, "readable": True}
     if kind == "newTask":
         if facts is None or facts.cube_start is None or facts.cube_goal is None:
             return Item("README", FAIL, "the CSV shows no grasp and release to compare the README with", fig)
         nums = numbers(text)
-        start, goal = find_pose(nums, facts.cube_start), find_pose(nums, facts.cube_goal)
+        start = find_pose(nums, facts.cube_start, README_START)
+        goal = find_pose(nums, facts.cube_goal, README_GOAL)
         fig.update(start=start, goal=goal)
-        lim = f"{1000 * README_POSITION:.0f} mm, {math.degrees(README_YAW):.0f}°"
+        lim = (f"{1000 * README_START:.0f} mm for the start, {1000 * README_GOAL:.0f} mm for the goal, "
+               f"{math.degrees(README_YAW):.0f}°")
         found = [f"{w} as {p['as']} {tuple(round(v, 4) for v in p['values'])}"
                  for w, p in (("initial", start), ("goal", goal)) if p]
         if start and goal:
             return Item("README", PASS, f"{ff.readme.name} names the cube's {' and '.join(found)}, "
-                        f"matching the CSV (within {lim})", fig)
+                        f"matching the CSV (within {lim}: what Scene 6 accepts)", fig)
         lack = [f"{w} {_pose_text(p)}" for w, p, got in (("initial", facts.cube_start, start),
                                                           ("goal", facts.cube_goal, goal)) if not got]
         return Item("README", FAIL, f"{ff.readme.name} does not name the cube's {' and '.join(lack)} that the "
@@ -493,37 +562,27 @@ def readme_item(kind: str | None, ff: FolderFiles, facts: CsvFacts | None) -> It
 # --- physics -------------------------------------------------------------------------------------
 
 
-def _margin_probe(task: Any, configs: NDArray[np.float64], nominal: Any) -> tuple[str, str, dict[str, Any]]:
-    """(verdict, text, figures) of issue 14's check: does the cube still arrive with its start 5 mm off?
-
-    ``physics.margins.replay_margins`` with the search limited to ``MARGIN_WARN``: one replay per
-    direction (approach ±, closing ±) when the margin is at least that, a short bisection (1 mm) when not.
-    """
-    from ..physics.margins import replay_margins
-
-    m = replay_margins(task, configs, friction=False, shift_limit=MARGIN_WARN, tolerance=MARGIN_TOLERANCE,
-                       nominal=nominal)
-    fig = {"margins": m.to_dict()}
-    if not m.shifts:
-        return PASS, "; ".join(m.notes) or "no shift margins", fig
-    smallest = m.smallest_shift_m
-    worst_dir = min(m.shifts.values(), key=lambda sm: sm.holds_m)
-    if smallest < MARGIN_WARN:
-        edge = f", {1000 * worst_dir.fails_m:.0f} mm fails" if worst_dir.fails_m is not None else ""
-        return WARN, (f"it arrives, but only just: the cube's start may move only {1000 * smallest:.0f} mm along "
-                      f"{worst_dir.direction}{edge} (a margin below {1000 * MARGIN_WARN:.0f} mm; "
-                      f"{m.replays} replays)"), fig
-    return PASS, (f"the cube still arrives with its start moved {1000 * MARGIN_WARN:.0f} mm along the approach and "
-                  f"closing axes, each way ({m.replays} replays)"), fig
+ENGINE_NAMES = {"mujoco": "MuJoCo", "bullet": "Bullet", "ode": "ODE"}
+#: Physics tiers, from the cube (5 cm) and the goal's outline (the cube's footprint at the goal):
+ON_GOAL = CUBE_SIZE / 2  # [m] PASS: the cube's centre inside the outline (it covers the goal's centre) ...
+ON_GOAL_YAW = math.radians(10.0)  # [rad] ... turned at most this (the replay's own yaw rule), modulo 90°
+NEAR_GOAL = CUBE_SIZE  # [m] WARN: the footprints still overlap (the cube sits on the outline's edge) ...
+NEAR_GOAL_YAW = math.radians(20.0)  # [rad] ... turned at most this; beyond either: FAIL (beside the goal)
 
 
-def physics_item(kind: str | None, configs: NDArray[np.float64] | None, why: str | None,
-                 facts: CsvFacts | None, *, run: bool, margins: bool = True) -> Item:
-    """The MuJoCo replay with the default (best, overshoot) or inferred (newTask) cube poses.
+@dataclass
+class PhysicsPlan:
+    """A replay to run for one folder's physics item (``physics_plan``)."""
 
-    With ``margins`` a success is probed for robustness (``_margin_probe``): a WARN when the cube's
-    start cannot move 5 mm in some direction without the cube failing to arrive.
-    """
+    task: Any
+    configs: NDArray[np.float64]
+    source: str  #: which cube poses: "the default cube poses" or "the cube poses inferred from the CSV"
+    engine: str = "mujoco"
+
+
+def physics_plan(kind: str | None, configs: NDArray[np.float64] | None, why: str | None, facts: CsvFacts | None,
+                 *, run: bool, engine: str = "mujoco") -> Item | PhysicsPlan:
+    """The physics item when no replay is needed (SKIP, FAIL, too long), else the replay to run."""
     if not run:
         return Item("physics", SKIP, "not replayed (--no-physics)")
     if configs is None:
@@ -534,27 +593,84 @@ def physics_item(kind: str | None, configs: NDArray[np.float64] | None, why: str
         start, goal, source = DEFAULT_CUBE_INITIAL, DEFAULT_CUBE_GOAL, "the default cube poses"
     else:
         start, goal, source = facts.cube_start, facts.cube_goal, "the cube poses inferred from the CSV"
-    from ..physics.scene import MissingSimDependency
     from ..task import TaskError
 
     try:
         task = task_for(start, goal)
     except TaskError as exc:
         return Item("physics", FAIL, f"cannot replay with {source}: {exc}")
-    try:
-        from ..physics.replay import replay
+    return PhysicsPlan(task, configs, source, engine)
 
-        r = replay(task, configs)
-    except MissingSimDependency as exc:
-        return Item("physics", SKIP, f"not replayed: {exc}")
-    fig = {"cube_initial": list(start), "cube_goal": list(goal), **r.to_dict()}
-    said = (f"replayed with {source}: the cube ends {1000 * r.position_error_m:.1f} mm and "
-            f"{math.degrees(r.yaw_error_rad):.1f}° from the goal"
-            + (f", slip {1000 * r.max_slip_m:.1f} mm" if r.grasped else "") + f" ({r.wall_time_s:.2f} s)")
-    if not r.success:
-        return Item("physics", FAIL, f"{said}: " + "; ".join(r.reasons), fig)
-    if not margins:
-        return Item("physics", PASS, said + " — at the goal", fig)
-    verdict, text, extra = _margin_probe(task, configs, r)
+
+def goal_offset(r: Any) -> tuple[float, float]:
+    """(largest offset of the cube's centre along the goal's own axes [m], yaw error [rad]) of a replay."""
+    gx, gy, gth = r.cube_goal
+    dx, dy = r.cube_final[0] - gx, r.cube_final[1] - gy
+    c, s = math.cos(gth), math.sin(gth)
+    return max(abs(c * dx + s * dy), abs(-s * dx + c * dy)), float(r.yaw_error_rad)
+
+
+def physics_item(plan: PhysicsPlan, r: Any, probes: list[Any] | None) -> Item:
+    """The physics item from the plain replay ``r`` (or its exception) and the margin probes (or None).
+
+    Tiers (``ON_GOAL``, ``NEAR_GOAL``): the cube must be grasped, lifted, released, resting flat and
+    settled; then PASS with its centre inside the goal's outline (turned ≤ 10°), WARN while its
+    footprint still overlaps the goal's (≤ 20°), FAIL beside it.  The replay's own verdict (its 20 mm
+    rule, ``replay``'s exit status) is reported with it.
+    """
+    from ..physics.scene import MissingSimDependency
+
+    name = ENGINE_NAMES.get(plan.engine, plan.engine)
+    if isinstance(r, MissingSimDependency):
+        return Item("physics", SKIP, f"not replayed: {r}", {"engine": plan.engine})
+    if isinstance(r, Exception):
+        return Item("physics", FAIL, f"the {name} replay failed: {str(r).splitlines()[0][:200] if str(r) else r!r}",
+                    {"engine": plan.engine})
+    fig = {"cube_initial": list(plan.task.cube_initial), "cube_goal": list(plan.task.cube_goal), **r.to_dict(),
+           "engine": plan.engine, "replay_success": bool(r.success)}
+    off, yaw = goal_offset(r)
+    fig.update(goal_offset_mm=1000 * off, goal_yaw_deg=math.degrees(yaw))
+    said = (f"replayed in {name} with {plan.source}: the cube ends {1000 * r.position_error_m:.1f} mm and "
+            f"{math.degrees(yaw):.1f}° from the goal ({1000 * off:.1f} mm along its axes)"
+            + (f", slip {1000 * r.max_slip_m:.1f} mm" if r.grasped else "") + f" ({r.wall_time_s:.2f} s)"
+            + f"; replay's own verdict: {'arrives' if r.success else 'misses'}")
+    placed = [w for w in r.reasons if "from the goal" not in w and "off the goal" not in w]
+    if placed:
+        return Item("physics", FAIL, f"{said}: " + "; ".join(placed), fig)
+    if off <= ON_GOAL and yaw <= ON_GOAL_YAW:
+        verdict, where = PASS, (f"on the goal (its centre inside the goal's {1000 * CUBE_SIZE:.0f} mm outline, "
+                                f"≤ {math.degrees(ON_GOAL_YAW):.0f}°)")
+    elif off < NEAR_GOAL and yaw <= NEAR_GOAL_YAW:
+        verdict, where = WARN, (f"on the goal's edge (more than {1000 * ON_GOAL:.0f} mm or "
+                                f"{math.degrees(ON_GOAL_YAW):.0f}° off, the footprints still overlap)")
+    else:
+        return Item("physics", FAIL, f"{said}: beside the goal (its footprint does not overlap the goal's, or "
+                    f"turned more than {math.degrees(NEAR_GOAL_YAW):.0f}°)", fig)
+    if probes is None:
+        return Item("physics", verdict, f"{said} — {where}", fig)
+    mv, text, extra = _margins_from(probes)
     fig.update(extra)
-    return Item("physics", verdict, f"{said} — at the goal; {text}", fig)
+    return Item("physics", worst([verdict, mv]), f"{said} — {where}; {text}", fig)
+
+
+def _margins_from(probes: list[Any]) -> tuple[str, str, dict[str, Any]]:
+    """(verdict, text, figures) of the 5 mm robustness probe from one ``Margins`` per direction."""
+    errors = [p for p in probes if isinstance(p, Exception)]
+    if errors:
+        return WARN, f"the margin probe failed ({str(errors[0])[:120]})", {}
+    shifts = {k: v for p in probes for k, v in p.shifts.items()}
+    replays = sum(p.replays for p in probes)
+    fig = {"margins": {"shifts_m": {k: v.holds_m for k, v in shifts.items()}, "replays": replays,
+                       "notes": sorted({n for p in probes for n in p.notes})}}
+    if not shifts:
+        notes = sorted({n for p in probes for n in p.notes})
+        return PASS, "; ".join(notes) or "no shift margins", fig
+    worst_dir = min(shifts.values(), key=lambda sm: sm.holds_m)
+    smallest = worst_dir.holds_m
+    if smallest < MARGIN_WARN:
+        edge = f", {1000 * worst_dir.fails_m:.0f} mm fails" if worst_dir.fails_m is not None else ""
+        return WARN, (f"it arrives, but only just: the cube's start may move only {1000 * smallest:.0f} mm along "
+                      f"{worst_dir.direction}{edge} (a margin below {1000 * MARGIN_WARN:.0f} mm; "
+                      f"{replays} probe replays)"), fig
+    return PASS, (f"the cube still arrives with its start moved {1000 * MARGIN_WARN:.0f} mm along the approach and "
+                  f"closing axes, each way ({replays} probe replays)"), fig

@@ -1,0 +1,128 @@
+"""The physics replays a grade needs, run together: in this process, in J local processes, or on Dask.
+
+Grading one submission takes three plain replays (one a results folder) and, with margins, four
+probes a folder that arrives: the cube's start moved ``items.MARGIN_WARN`` (5 mm) each way along the
+gripper's approach and closing axes (``physics.margins.replay_margins``, one direction a probe, with
+its own short bisection when the 5 mm shift fails).  Every replay is independent of the others, so
+``run_replays`` hands all of them out at once: with more than one worker the probes start beside the
+plain replays (and are dropped when their folder's plain replay fails).
+
+A probe replays the CSV from ``probe_start`` on: the last line, at least ``PROBE_LEAD`` lines before
+the first close, where {e} is ``PROBE_CLEARANCE`` or more above the floor.  Until then only the
+robot moves (in Scene 6 it touches nothing but the cube), so the cube's fate is decided after that
+line; the probe costs the rest of the CSV only.  The plain replay, which gives the verdict, always
+replays the whole CSV.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from types import SimpleNamespace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["ReplayJob", "run_job", "run_replays", "probe_start", "PROBE_LEAD", "PROBE_CLEARANCE", "DIRECTIONS"]
+
+PROBE_LEAD = 100  # [lines] a probe starts at least 1 s before the first close ...
+PROBE_CLEARANCE = 0.10  # [m] ... with {e} this high above the floor (the fingers clear of a 5 cm cube)
+DIRECTIONS = ("approach+", "approach-", "closing+", "closing-")
+
+
+@dataclass
+class ReplayJob:
+    """One replay: the plain one of a folder (``direction`` None) or one margin probe."""
+
+    folder: int  #: index of the folder it belongs to
+    task: Any
+    configs: NDArray[np.float64]
+    engine: str = "mujoco"
+    direction: str | None = None  #: a key of ``physics.margins.DIRECTIONS`` for a probe
+    shift: float = 0.005  #: [m] the probe's shift
+    tolerance: float = 0.001  #: [m] the probe's bisection resolution when the shift fails
+
+
+def probe_start(configs: NDArray[np.float64]) -> int:
+    """The first line a margin probe replays (see the module docstring); 0 when no later line qualifies."""
+    from ..youbot import end_effector_poses
+
+    C = np.asarray(configs, dtype=float)
+    closes = np.flatnonzero((C[1:, 12] == 1.0) & (C[:-1, 12] == 0.0)) + 1
+    if len(closes) == 0 or closes[0] <= PROBE_LEAD:
+        return 0
+    last = int(closes[0]) - PROBE_LEAD
+    heights = end_effector_poses(C[: last + 1])[:, 2, 3]
+    ok = np.flatnonzero(heights >= PROBE_CLEARANCE)
+    return int(ok[-1]) if len(ok) else 0
+
+
+def run_job(job: ReplayJob) -> Any:
+    """Run one job: a ``ReplayResult`` (plain) or a ``Margins`` of one direction (probe)."""
+    if job.direction is None:
+        from ..physics.replay import replay
+
+        r = replay(job.task, job.configs, engine=job.engine)
+        r.trace = None
+        return r
+    from ..physics.margins import replay_margins
+
+    cut = probe_start(job.configs)
+    return replay_margins(job.task, job.configs[cut:], engine=job.engine, directions=(job.direction,),
+                          friction=False, shift_limit=job.shift, tolerance=job.tolerance,
+                          nominal=SimpleNamespace(success=True))
+
+
+def _worker_start() -> None:
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+
+def run_replays(jobs: Sequence[ReplayJob], *, workers: int = 1, client: Any = None,
+                keep: Callable[[ReplayJob, dict[int, Any]], bool] | None = None) -> list[Any]:
+    """Every job's result, in order (None for a job ``keep`` dropped).
+
+    ``workers`` local processes (1: in this process, one after another), or the Dask ``client``.
+    ``keep(job, plain)`` is asked before a probe runs (serially) or once its folder's plain replay is
+    known (in parallel): False drops it.  An exception of a job is returned as its result.
+    """
+    plain: dict[int, Any] = {}
+    results: list[Any] = [None] * len(jobs)
+
+    def call(job: ReplayJob) -> Any:
+        try:
+            return run_job(job)
+        except Exception as exc:  # noqa: BLE001 - a replay's failure is that folder's item, not the grade's
+            return exc
+
+    if client is None and workers <= 1:
+        for i, job in enumerate(jobs):
+            if job.direction is not None and keep is not None and not keep(job, plain):
+                continue
+            results[i] = call(job)
+            if job.direction is None:
+                plain[job.folder] = results[i]
+        return results
+    if client is not None:
+        futures = client.map(run_job, list(jobs), pure=False)
+        got = client.gather(futures, errors="skip")
+        for i, r in enumerate(got):
+            results[i] = r
+    else:
+        with ProcessPoolExecutor(max_workers=workers, initializer=_worker_start) as pool:
+            futures = [pool.submit(run_job, job) for job in jobs]
+            for i, fut in enumerate(futures):
+                try:
+                    results[i] = fut.result()
+                except Exception as exc:  # noqa: BLE001
+                    results[i] = exc
+    for i, job in enumerate(jobs):
+        if job.direction is None:
+            plain[job.folder] = results[i]
+    if keep is not None:
+        for i, job in enumerate(jobs):
+            if job.direction is not None and not keep(job, plain):
+                results[i] = None
+    return results
