@@ -486,7 +486,8 @@ def test_hostile_zips_exit_2_and_write_nothing(kind, tmp_path, submission_zip, m
     cap = capsys.readouterr()
     err = cap.err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith(f"error: {zpath}: "), err
-    assert "Traceback" not in cap.err and cap.out == ""
+    assert "Traceback" not in cap.err
+    assert json.loads(cap.out) == {"error": err[0].removeprefix("error: "), "exit_status": 2}  # --json: exit 2 too
     assert list(temp.iterdir()) == [] and list(work.iterdir()) == []
     assert [p.name for p in box.iterdir()] == [zpath.name]
     assert not list(tmp_path.rglob("evil.txt")) and not os.path.exists("/tmp/evil.txt")

@@ -43,6 +43,7 @@ __all__ = [
     "MAX_MEMBER_BYTES",
     "MAX_TOTAL_BYTES",
     "MAX_ZIP_BYTES",
+    "MAX_CENTRAL_BYTES",
 ]
 
 MAX_MEMBERS = 5_000  # a capstone submission: code, three results folders; hundreds of files at most
@@ -50,6 +51,7 @@ MAX_MEMBER_BYTES = 200 * 2**20  # [bytes] one member (a long video is tens of MB
 MAX_TOTAL_BYTES = 400 * 2**20  # [bytes] everything unpacked together
 MAX_ZIP_BYTES = 400 * 2**20  # [bytes] the archive itself
 MAX_DEPTH = 32  # folder levels of a member's name
+MAX_CENTRAL_BYTES = 16 * 2**20  # [bytes] central directory: 5,000 entries with long names take ~3 MB
 _CHUNK = 2**20  # [bytes] read and write in 1 MiB pieces
 
 #: Stored and deflated only: zipfile inflates those with a bound on the output of each read, but
@@ -63,7 +65,12 @@ class ArchiveError(ValueError):
 
 
 def _declared_member_count(path: Path) -> int:
-    """Entry count from the end-of-central-directory record (zip64 aware), read without zipfile."""
+    """Entry count from the end-of-central-directory record (zip64 aware), read without zipfile.
+
+    The central directory itself is then walked record by record (at most ``MAX_MEMBERS`` + 1 of
+    them, within ``MAX_CENTRAL_BYTES``), so an end record that understates the count (3 million
+    entries behind a claim of 7) is refused before ``zipfile`` would parse them all.
+    """
     size = path.stat().st_size
     with path.open("rb") as f:
         tail_len = min(size, 22 + 65_535)
@@ -73,20 +80,45 @@ def _declared_member_count(path: Path) -> int:
         if at < 0 or at + 22 > len(tail):
             raise ArchiveError(f"{path}: not a zip archive, or truncated (no end-of-central-directory record)")
         count = struct.unpack("<H", tail[at + 10 : at + 12])[0]
-        if count != 0xFFFF:
+        cd_size, cd_offset = struct.unpack("<II", tail[at + 12 : at + 20])
+        if count == 0xFFFF or cd_size == 0xFFFFFFFF or cd_offset == 0xFFFFFFFF:
+            # zip64: the locator sits just before the end record and points to the zip64 end record.
+            loc = at - 20
+            if loc < 0 or tail[loc : loc + 4] != b"PK\x06\x07":
+                raise ArchiveError(f"{path}: corrupt archive (zip64 end record missing)")
+            offset = struct.unpack("<Q", tail[loc + 8 : loc + 16])[0]
+            if offset + 56 > size:
+                raise ArchiveError(f"{path}: corrupt or truncated archive (zip64 end record beyond the file)")
+            f.seek(offset)
+            rec = f.read(56)
+            if rec[:4] != b"PK\x06\x06":
+                raise ArchiveError(f"{path}: corrupt archive (bad zip64 end record)")
+            count = int(struct.unpack("<Q", rec[32:40])[0])
+            cd_size, cd_offset = struct.unpack("<QQ", rec[40:56])
+        if count > MAX_MEMBERS:
             return count
-        # zip64: the locator sits just before the end record and points to the zip64 end record.
-        loc = at - 20
-        if loc < 0 or tail[loc : loc + 4] != b"PK\x06\x07":
-            raise ArchiveError(f"{path}: corrupt archive (zip64 end record missing)")
-        offset = struct.unpack("<Q", tail[loc + 8 : loc + 16])[0]
-        if offset + 56 > size:
-            raise ArchiveError(f"{path}: corrupt or truncated archive (zip64 end record beyond the file)")
-        f.seek(offset)
-        rec = f.read(56)
-        if rec[:4] != b"PK\x06\x06":
-            raise ArchiveError(f"{path}: corrupt archive (bad zip64 end record)")
-        return int(struct.unpack("<Q", rec[32:40])[0])
+        if cd_size > MAX_CENTRAL_BYTES:
+            raise ArchiveError(f"{path}: a central directory of {cd_size:,} bytes for {count} members "
+                               f"(at most {MAX_CENTRAL_BYTES:,}): refused")
+        # the directory ends where the end record (or the zip64 record) starts; offsets may be shifted
+        # by a prefix (a self-extracting stub), so walk it back from its end.
+        end = size - tail_len + at
+        start = end - cd_size
+        if start < 0:
+            raise ArchiveError(f"{path}: corrupt archive (central directory beyond the start of the file)")
+        f.seek(start)
+        cd = f.read(cd_size)
+    pos = found = 0
+    while pos + 46 <= len(cd) and found <= MAX_MEMBERS:
+        if cd[pos : pos + 4] != b"PK\x01\x02":
+            break
+        n, m, k = struct.unpack("<HHH", cd[pos + 28 : pos + 34])
+        pos += 46 + n + m + k
+        found += 1
+    if found != count and count <= MAX_MEMBERS and found > count:
+        raise ArchiveError(f"{path}: the end record declares {count:,} members but the central directory holds "
+                           f"{'more than ' if found > MAX_MEMBERS else ''}{found:,}: refused as corrupt")
+    return max(count, found)
 
 
 def _member_parts(path: Path, name: str) -> list[str]:
@@ -118,11 +150,13 @@ def _plan(path: Path, zf: zipfile.ZipFile) -> list[tuple[zipfile.ZipInfo, list[s
     for info in infos:
         parts = _member_parts(path, info.filename)
         shown = "/".join(parts)[:120]
+        if not parts:  # "", ".", "./": names no place to put anything
+            continue
         mode = info.external_attr >> 16
         kind = stat.S_IFMT(mode)
         if stat.S_ISLNK(mode):
             raise ArchiveError(f"{path}: member {shown!r} is a symbolic link (links are never unpacked)")
-        is_dir = info.is_dir() or stat.S_ISDIR(mode)
+        is_dir = info.filename.endswith(("/", "\\")) or stat.S_ISDIR(mode)
         if kind and not (stat.S_ISREG(mode) or stat.S_ISDIR(mode)):
             raise ArchiveError(f"{path}: member {shown!r} is not a regular file or folder (mode {oct(mode)})")
         if info.flag_bits & 0x1:
@@ -130,8 +164,6 @@ def _plan(path: Path, zf: zipfile.ZipFile) -> list[tuple[zipfile.ZipInfo, list[s
         if not is_dir and info.compress_type not in _SUPPORTED:
             raise ArchiveError(f"{path}: member {shown!r}: compression method {info.compress_type} refused "
                                "(only stored and deflated members are unpacked)")
-        if not parts:
-            continue
         key = tuple(parts)
         if key in seen and not (is_dir and seen[key]):
             raise ArchiveError(f"{path}: member {shown!r} appears twice")
@@ -171,11 +203,13 @@ def extract_zip(path: str | Path, dest: str | Path) -> None:
     root = Path(dest).resolve()
     try:
         size = path.stat().st_size
+        if size > MAX_ZIP_BYTES:
+            raise ArchiveError(f"{path}: the archive is {size:,} bytes (at most {MAX_ZIP_BYTES:,})")
+        count = _declared_member_count(path)
     except OSError as exc:
         raise ArchiveError(f"{path}: cannot read: {exc.strerror or exc}") from None
-    if size > MAX_ZIP_BYTES:
-        raise ArchiveError(f"{path}: the archive is {size:,} bytes (at most {MAX_ZIP_BYTES:,})")
-    count = _declared_member_count(path)
+    except struct.error:
+        raise ArchiveError(f"{path}: corrupt or truncated archive (end records)") from None
     if count > MAX_MEMBERS:
         raise ArchiveError(f"{path}: {count:,} members declared (at most {MAX_MEMBERS})")
     try:

@@ -341,7 +341,8 @@ def cube_poses_item(kind: str | None, facts: CsvFacts | None, why: str | None) -
             f" (θ modulo 90°)")
     if len(facts.events) > 2:
         said += f"; {len(facts.events)} gripper changes"
-    if facts.release_height_m is not None and (abs(facts.release_height_m - CUBE_SIZE / 2) > CUBE_SIZE / 2
+    grasped = facts.grasp_height_m is not None and facts.grasp_height_m <= CUBE_SIZE + 0.01  # else Scene 6's
+    if grasped and facts.release_height_m is not None and (abs(facts.release_height_m - CUBE_SIZE / 2) > CUBE_SIZE / 2
                                                or (facts.release_tilt_deg or 0.0) > RELEASE_TILT_DEG):
         return Item("cube poses", FAIL, f"{said}; but the cube is let go {1000 * facts.release_height_m:.0f} mm "
                     f"above the floor (its centre rests at {1000 * CUBE_SIZE / 2:.0f} mm), tilted "
@@ -661,6 +662,8 @@ def _margins_from(probes: list[Any]) -> tuple[str, str, dict[str, Any]]:
     shifts = {k: v for p in probes for k, v in p.shifts.items()}
     replays = sum(p.replays for p in probes)
     fig = {"margins": {"shifts_m": {k: v.holds_m for k, v in shifts.items()}, "replays": replays,
+                       "smallest_shift_m": min((v.holds_m for v in shifts.values()), default=None),
+                       "fails_m": {k: v.fails_m for k, v in shifts.items()},
                        "notes": sorted({n for p in probes for n in p.notes})}}
     if not shifts:
         notes = sorted({n for p in probes for n in p.notes})

@@ -16,6 +16,7 @@ replays the whole CSV.
 
 from __future__ import annotations
 
+import importlib
 import os
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -80,6 +81,19 @@ def _worker_start() -> None:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 
+def _preload(jobs: Sequence[ReplayJob]) -> None:
+    """Import the physics code (and the engine) here first: forked workers then start with it loaded."""
+    try:
+        from ..physics import margins, replay  # noqa: F401
+        from ..physics.core import ENGINES
+
+        for engine in {job.engine for job in jobs}:
+            if engine in ENGINES:
+                importlib.import_module(ENGINES[engine].partition(":")[0], "youbot_capstone.physics")
+    except ImportError:  # a missing extra: each job reports it as its result
+        pass
+
+
 def run_replays(jobs: Sequence[ReplayJob], *, workers: int = 1, client: Any = None,
                 keep: Callable[[ReplayJob, dict[int, Any]], bool] | None = None) -> list[Any]:
     """Every job's result, in order (None for a job ``keep`` dropped).
@@ -111,7 +125,8 @@ def run_replays(jobs: Sequence[ReplayJob], *, workers: int = 1, client: Any = No
         for i, r in enumerate(got):
             results[i] = r
     else:
-        with ProcessPoolExecutor(max_workers=workers, initializer=_worker_start) as pool:
+        _preload(jobs)
+        with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), initializer=_worker_start) as pool:
             futures = [pool.submit(run_job, job) for job in jobs]
             for i, fut in enumerate(futures):
                 try:
