@@ -191,6 +191,9 @@ def files_item(ff: FolderFiles, csv_duration: float | None) -> Item:
              "log": ff.log}
     figures: dict[str, Any] = {role: (p.name if p else None) for role, p in roles.items()}
     missing = [role for role, p in roles.items() if p is None]
+    for role, key in (("X_err data", "xerr"), ("CSV", "csv")):
+        if role in missing and key in ff.found:
+            missing[missing.index(role)] = f"{role} ({ff.found[key]})"
     empty = [role for role, p in roles.items() if p is not None and p.stat().st_size == 0]
     warnings = list(ff.notes)
     for p in (ff.plot, ff.video):
@@ -217,10 +220,11 @@ def files_item(ff: FolderFiles, csv_duration: float | None) -> Item:
     if missing or empty:
         parts = ([f"missing: {', '.join(missing)}"] if missing else []) + (
             [f"empty: {', '.join(empty)}"] if empty else [])
-        return Item("files", FAIL, "; ".join(parts) + (f" (found {taken})" if taken else ""), figures)
+        return Item("files", FAIL, "; ".join(parts + warnings) + (f" (found {taken})" if taken else ""), figures)
+    info = "".join(f"; {note}" for note in ff.info)
     if warnings:
-        return Item("files", WARN, f"{taken}; " + "; ".join(warnings), figures)
-    return Item("files", PASS, taken, figures)
+        return Item("files", WARN, f"{taken}; " + "; ".join(warnings) + info, figures)
+    return Item("files", PASS, taken + info, figures)
 
 
 # --- the CSV -------------------------------------------------------------------------------------
@@ -229,7 +233,7 @@ def files_item(ff: FolderFiles, csv_duration: float | None) -> Item:
 def load_csv(ff: FolderFiles) -> tuple[NDArray[np.float64] | None, str | None]:
     """(configs, None) or (None, why not): the CSV table as validated Scene 6 rows."""
     if ff.csv is None or ff.csv_table is None:
-        return None, "no CSV of 13 numbers a line"
+        return None, ff.found.get("csv") or "no CSV of 13 numbers a line"
     t = ff.csv_table
     if t.columns == 12:
         return None, f"{ff.csv.name} has 12 columns: the gripper state (column 13) is missing"
@@ -460,7 +464,7 @@ def _agree(a: tuple[float, float], b: tuple[float, float]) -> bool:
 
 def load_xerr(ff: FolderFiles, csv_lines: int | None) -> tuple[XerrSeries | None, str | None]:
     if ff.xerr is None or ff.xerr_table is None:
-        return None, "no X_err data file (a table of 6 or 7 numbers a line)"
+        return None, ff.found.get("xerr") or "no X_err data file (a table of 6 or 7 numbers a line)"
     try:
         return time_base(ff.xerr_table.values, csv_lines), None
     except ValueError as exc:
@@ -543,6 +547,11 @@ def readme_item(kind: str | None, ff: FolderFiles, facts: CsvFacts | None) -> It
         start = find_pose(nums, facts.cube_start, README_START)
         goal = find_pose(nums, facts.cube_goal, README_GOAL)
         fig.update(start=start, goal=goal)
+        put_down = facts.release_height_m is not None and abs(facts.release_height_m - CUBE_SIZE / 2) <= CUBE_SIZE / 2
+        if start and not goal and not put_down:
+            return Item("README", PASS, f"{ff.readme.name} names the cube's initial as {start['as']} "
+                        f"{tuple(round(v, 4) for v in start['values'])}, matching the CSV; its goal is not compared "
+                        "(the CSV does not put the cube down: see cube poses)", fig)
         lim = (f"{1000 * README_START:.0f} mm for the start, {1000 * README_GOAL:.0f} mm for the goal, "
                f"{math.degrees(README_YAW):.0f}°")
         found = [f"{w} as {p['as']} {tuple(round(v, 4) for v in p['values'])}"

@@ -276,7 +276,8 @@ class FolderFiles:
     log: Path | None = None
     log_is_image: bool = False  #: the log is a screenshot (accepted with a warning)
     reference: Path | None = None  #: a Milestone-2 reference trajectory found beside the CSV
-    notes: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)  #: what makes the files item a WARN
+    info: list[str] = field(default_factory=list)  #: what is said without a WARN (a table read turned round)
     unreadable: dict[str, str] = field(default_factory=dict)  #: table file -> why it is not a table
     found: dict[str, str] = field(default_factory=dict)  #: role -> a file named for it but unreadable
 
@@ -358,7 +359,7 @@ def folder_files(folder: Path) -> FolderFiles:
             continue
         kind = classify(table)
         if table.transposed:
-            ff.notes.append(f"{f.name}: one row per component, read turned round")
+            ff.info.append(f"{f.name}: one row per component, read turned round")
         if kind in ("csv", "csv12"):
             csvs.append((f, table))
         elif kind == "xerr":
