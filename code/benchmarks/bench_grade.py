@@ -1,16 +1,25 @@
 """grade speed: the project's own results assembled as a submission, graded with and without physics.
 
-    python code/benchmarks/bench_grade.py [--repeat 3]
+    python code/benchmarks/bench_grade.py [--repeat 3] [--jobs 2] [--class-size 0] [--check-probes]
 
-Builds the submission (README.txt, code/, results/) and its zip in a temporary folder, then times,
-side by side in one run: the folder with --no-physics, the zip with --no-physics, and the folder with
-the physics replays and the margin probe (needs the sim extra).  The best of ``--repeat`` runs of
-each is printed, with what the replays and the probe took in the last physics run.
+Builds the submission (README.txt, code/, results/{best,overshoot,newTask}) and its zip in a
+temporary folder, then times side by side in one run, alternated, the best of ``--repeat`` each:
+
+* the folder and the zip with ``--no-physics``;
+* **plain**: the three plain replays alone (``--no-margins``, one process): the physics any grade needs;
+* **full**: physics with the margin probes (3 plain replays + 12 probes), in ``--jobs`` processes;
+* **full, 1 process**: the same one after another.
+
+and prints full / plain (the target: within 2×) beside the load average.  ``--class-size N`` also
+grades a folder of N copies of the submission in ``--jobs`` processes.  ``--check-probes`` replays
+each folder's four 5 mm probes on the whole CSV too and prints whether they agree with the probes
+``grade`` runs (from a line shortly before the grasp on: ``grade.replays.probe_start``).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import shutil
 import tempfile
 import time
@@ -28,7 +37,8 @@ def build(dest: Path) -> tuple[Path, Path]:
     (sub / "README.txt").write_text("youbot-capstone: feedforward + PI control; see results/*/README.txt\n")
     for f in (ROOT / "code").glob("run_*.py"):
         shutil.copy(f, sub / "code" / f.name)
-    shutil.copytree(ROOT / "results", sub / "results")
+    for name in ("best", "overshoot", "newTask"):
+        shutil.copytree(ROOT / "results" / name, sub / "results" / name)
     zpath = dest / "sub.zip"
     with zipfile.ZipFile(zpath, "w", zipfile.ZIP_DEFLATED) as zf:
         for p in sorted(sub.rglob("*")):
@@ -36,33 +46,79 @@ def build(dest: Path) -> tuple[Path, Path]:
     return sub, zpath
 
 
+def check_probes(sub: Path) -> None:
+    """Each 5 mm probe on the whole CSV against the one grade runs (from probe_start on)."""
+    from youbot_capstone.csv_io import read_csv
+    from youbot_capstone.grade.infer import DEFAULT_CUBE_GOAL, DEFAULT_CUBE_INITIAL, infer_csv
+    from youbot_capstone.grade.items import task_for
+    from youbot_capstone.grade.replays import DIRECTIONS, probe_start
+    from youbot_capstone.physics.replay import replay
+
+    for name in ("best", "overshoot", "newTask"):
+        C = read_csv(sub / "results" / name / "youbot.csv")
+        if name == "newTask":
+            f = infer_csv(C)
+            task = task_for(f.cube_start, f.cube_goal)
+        else:
+            task = task_for(DEFAULT_CUBE_INITIAL, DEFAULT_CUBE_GOAL)
+        cut = probe_start(C)
+        from youbot_capstone.physics.margins import DIRECTIONS as AXES, grasp_axes
+
+        approach, closing = grasp_axes(task, C)
+        same = []
+        for d in DIRECTIONS:
+            which, sign = AXES[d]
+            u = sign * (approach if which == "approach" else closing)
+            moved = list(task.cube_initial)
+            moved[0] += 0.005 * u[0]
+            moved[1] += 0.005 * u[1]
+            t = task.with_changes(cube_initial=moved)
+            whole, part = replay(t, C).success, replay(t, C[cut:]).success
+            same.append(whole == part)
+        print(f"probes of {name}: from line {cut} of {len(C)}; agree with the whole CSV in {sum(same)}/{len(same)}")
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--repeat", type=int, default=3, help="runs of each; the best is reported")
+    parser.add_argument("--jobs", type=int, default=2, help="processes for the replays (default 2)")
+    parser.add_argument("--class-size", type=int, default=0, help="also grade a folder of N submissions")
+    parser.add_argument("--check-probes", action="store_true", help="compare the probes with whole-CSV probes")
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
         sub, zpath = build(Path(tmp))
-        cases = [("folder, --no-physics", sub, False), ("zip, --no-physics", zpath, False),
-                 ("folder, physics", sub, True)]
+        cases = [("folder, --no-physics", dict(path=sub, physics=False)),
+                 ("zip, --no-physics", dict(path=zpath, physics=False)),
+                 ("plain: 3 replays, 1 process", dict(path=sub, margins=False, jobs=1)),
+                 (f"full: + 12 probes, {args.jobs} processes", dict(path=sub, jobs=args.jobs)),
+                 ("full: + 12 probes, 1 process", dict(path=sub, jobs=1))]
         best: dict[str, float] = {}
-        replay_s = margin_s = 0.0
-        margin_n = 0
         for _ in range(args.repeat):
-            for label, path, physics in cases:
+            for label, kw in cases:
                 t0 = time.perf_counter()
-                report = grade(path, physics=physics)
+                report = grade(**kw)
                 dt = time.perf_counter() - t0
                 best[label] = min(best.get(label, dt), dt)
-                if physics:
-                    phys = [i.figures for f in report.folders for i in f.items if i.name == "physics"]
-                    replay_s = sum(p.get("wall_time_s", 0.0) for p in phys)
-                    margin_s = sum(p.get("margins", {}).get("wall_time_s", 0.0) for p in phys)
-                    margin_n = sum(p.get("margins", {}).get("replays", 0) for p in phys)
                 assert report.verdict == "PASS", report.verdict
         for label, dt in best.items():
-            print(f"grade {label:22s} best {dt:6.2f} s")
-        print(f"  (last physics run: the three replays {replay_s:.2f} s, the 5 mm margin probe's {margin_n} "
-              f"replays {margin_s:.2f} s)")
+            print(f"grade {label:34s} best {dt:6.2f} s")
+        plain = best["plain: 3 replays, 1 process"]
+        full = best[f"full: + 12 probes, {args.jobs} processes"]
+        print(f"full / plain = {full / plain:.2f} (target ≤ 2); load average {os.getloadavg()[0]:.1f}")
+        if args.class_size:
+            from youbot_capstone.grade.many import grade_class
+
+            cls = Path(tmp) / "class"
+            cls.mkdir()
+            for i in range(args.class_size):
+                shutil.copytree(sub, cls / f"student{i:02d}")
+            t0 = time.perf_counter()
+            cr = grade_class(cls, jobs=args.jobs)
+            dt = time.perf_counter() - t0
+            print(f"grade a class of {args.class_size}: {dt:.2f} s ({dt / args.class_size:.2f} s a submission, "
+                  f"{args.jobs} processes); {sum(r.verdict == 'PASS' for r in cr.reports)} PASS")
+        if args.check_probes:
+            check_probes(sub)
 
 
 if __name__ == "__main__":

@@ -18,29 +18,32 @@ __all__ = ["add_grade_arguments", "run_grade", "GRADE_HELP", "parse_tse"]
 EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
 
 GRADE_HELP = """\
-Grade a capstone submission by the course page's rules: PATH is a folder or a .zip holding README.txt
-(or README.pdf), code/ and results/{best,overshoot,newTask}, or one results folder.  For each results
-folder, each item is PASS, WARN or FAIL with its figures and reason:
+Grade a capstone submission by the course page's rules, as a careful reviewer would.  PATH is a
+folder or a .zip holding README.txt (or .pdf), code/ and results/{best,overshoot,newTask} (also
+result/, Results/, new_task, "new task", a wrapping folder, role folders split into variants), one
+results folder, or a folder of many submissions (one line each and a summary table).  Files are
+given roles by content (a 13-column CSV, a 6/7-column X_err table, a Milestone-2 reference is not the
+CSV).  For each results folder, each item is PASS, WARN or FAIL with its figures and reason:
 
-  files          README, CSV, video, X_err data file, plot (pdf/png/jpg/svg), log: which was taken
-  Scene 6 rules  check --scene6 with the cube where the CSV takes it: closes, stays closed 63 lines,
-                 the fingers reach over the cube, opens later (odometry, speeds, limits reported)
-  cube poses     inferred from the CSV ({e} where the gripper closes and opens); best and overshoot
-                 must use the default poses (PASS within 1 cm and 5°, WARN within 10 cm and 15°),
-                 newTask must differ from them (by more than 10 cm or 15°)
-  initial error  {e} at the first line against the page's T_se,initial: at least 0.2 m and 30°
-  physics        MuJoCo replay with the default (best, overshoot) or inferred (newTask) poses: the cube
-                 lands within 2 cm and 10° of the goal (needs the sim extra; --no-physics skips it);
-                 WARN when it no longer arrives with the cube's start moved 5 mm along the
-                 gripper's approach or closing axis (4 more replays; --no-margins skips them)
-  X_err          |X_err| <= 0.01 counts as converged; best: converged within the first half of the time
-                 to the first grasp, overshoot <= 2 % (<= 5 % WARN); overshoot: >= 5 % overshoot, two
-                 zero crossings (else WARN), converged before the first grasp; newTask: converged
-  README         best/overshoot: names the controller and gains (else WARN); newTask: names the cube's
-                 initial and goal poses matching the CSV (within 2 cm and 10°)
+  files          README, CSV, video, X_err data, plot, log: which was taken (unreadable ones named)
+  Scene 6 rules  check --scene6 with the cube where the CSV takes and puts it; a CSV cut short
+                 (trailing zero lines, a 0.1 m jump in one line, an opening it never finishes) fails
+  cube poses     inferred from the CSV; best and overshoot: the default poses (PASS within 1 cm
+                 and 5°, WARN within 10 cm and 15°), newTask: other poses; the cube put down flat
+  initial error  >= 0.2 m and 30° from the reference's first pose: X_err's first row decides (the
+                 CSV's first line against T_se,initial without one); the witness is named
+  physics        the replay (--engine, default MuJoCo) with the default or inferred poses: PASS the
+                 cube on the goal (centre inside its 5 cm outline, <= 10°), WARN on its edge (< 50
+                 mm, <= 20°), FAIL beside it; then the 5 mm margin probe (4 replays; --no-margins)
+  X_err          |X_err| <= 0.01 converged; overshoot on the transient, relative to the initial
+                 |X_err| (row 0 set aside when unlike the next); best: <= 2 % (5 % WARN),
+                 converged partway; overshoot: >= 5 %, two zero crossings; newTask: converged
+  README         best/overshoot: controller and gains; newTask: the cube's poses the CSV shows
+                 (PDF through pypdf, the grade extra); text that is not words: read it by hand
 
-Nothing from the submission is run.  A zip is unpacked into a temporary folder with limits (no member
-outside it, no links, bounded size and count; encrypted or corrupt archives refused) and removed.
+Rules and thresholds in full: docs/grading.md.  Nothing from the submission is run.  A zip is
+unpacked into a temporary folder with limits and removed.  The replays run in --jobs processes or on
+the Dask cluster at --scheduler.
 
 exit status: 0 every item PASS or WARN, 1 some item FAIL, 2 not a submission or bad input
 """
