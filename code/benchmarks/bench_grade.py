@@ -10,7 +10,8 @@ temporary folder, then times side by side in one run, alternated, the best of ``
 * **full**: physics with the margin probes (3 plain replays + 12 probes), in ``--jobs`` processes;
 * **full, 1 process**: the same one after another.
 
-and prints full / plain (the target: within 2×) beside the load average.  ``--class-size N`` also
+and prints full / plain (the target: within 2×) beside the load average, with the CPU time of each
+(this process and its workers): on a shared machine the wall time of J processes says little.  ``--class-size N`` also
 grades a folder of N copies of the submission in ``--jobs`` processes.  ``--check-probes`` replays
 each folder's four 5 mm probes on the whole CSV too and prints whether they agree with the probes
 ``grade`` runs (from a line shortly before the grasp on: ``grade.replays.probe_start``).
@@ -20,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import shutil
 import tempfile
 import time
@@ -46,12 +48,20 @@ def build(dest: Path) -> tuple[Path, Path]:
     return sub, zpath
 
 
+def _cpu() -> float:
+    """CPU seconds of this process and its finished children (the pool's workers once shut down)."""
+    me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
+
+
 def check_probes(sub: Path) -> None:
     """Each 5 mm probe on the whole CSV against the one grade runs (from probe_start on)."""
     from youbot_capstone.csv_io import read_csv
     from youbot_capstone.grade.infer import DEFAULT_CUBE_GOAL, DEFAULT_CUBE_INITIAL, infer_csv
     from youbot_capstone.grade.items import task_for
     from youbot_capstone.grade.replays import DIRECTIONS, probe_start
+    from youbot_capstone.physics.margins import DIRECTIONS as AXES
+    from youbot_capstone.physics.margins import grasp_axes
     from youbot_capstone.physics.replay import replay
 
     for name in ("best", "overshoot", "newTask"):
@@ -62,8 +72,6 @@ def check_probes(sub: Path) -> None:
         else:
             task = task_for(DEFAULT_CUBE_INITIAL, DEFAULT_CUBE_GOAL)
         cut = probe_start(C)
-        from youbot_capstone.physics.margins import DIRECTIONS as AXES, grasp_axes
-
         approach, closing = grasp_axes(task, C)
         same = []
         for d in DIRECTIONS:
@@ -93,15 +101,17 @@ def main(argv: list[str] | None = None) -> None:
                  (f"full: + 12 probes, {args.jobs} processes", dict(path=sub, jobs=args.jobs)),
                  ("full: + 12 probes, 1 process", dict(path=sub, jobs=1))]
         best: dict[str, float] = {}
+        cpu: dict[str, float] = {}
         for _ in range(args.repeat):
             for label, kw in cases:
-                t0 = time.perf_counter()
+                c0, t0 = _cpu(), time.perf_counter()
                 report = grade(**kw)
-                dt = time.perf_counter() - t0
+                dt, dc = time.perf_counter() - t0, _cpu() - c0
                 best[label] = min(best.get(label, dt), dt)
+                cpu[label] = min(cpu.get(label, dc), dc)
                 assert report.verdict == "PASS", report.verdict
         for label, dt in best.items():
-            print(f"grade {label:34s} best {dt:6.2f} s")
+            print(f"grade {label:34s} best {dt:6.2f} s wall, {cpu[label]:6.2f} s CPU (with its workers)")
         plain = best["plain: 3 replays, 1 process"]
         full = best[f"full: + 12 probes, {args.jobs} processes"]
         print(f"full / plain = {full / plain:.2f} (target ≤ 2); load average {os.getloadavg()[0]:.1f}")

@@ -18,7 +18,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..csv_io import CSVError, validate_configs
-from ..youbot import CUBE_SIZE
+from ..lie import se3_exp
+from ..youbot import CUBE_SIZE, end_effector_poses
 from .infer import DEFAULT_CUBE_GOAL, DEFAULT_CUBE_INITIAL, CsvFacts, initial_error, pose_distance
 from .layout import FolderFiles
 from .readme import (
@@ -31,7 +32,6 @@ from .readme import (
     numbers,
     readme_text,
 )
-from ..lie import se3_exp
 from .xerr import CONVERGED, XerrSeries, analyse, fmt_time, robust_start, time_base
 
 __all__ = ["Item", "PASS", "WARN", "FAIL", "SKIP", "worst", "files_item", "scene6_item", "cube_poses_item",
@@ -312,11 +312,10 @@ def broken_csv(configs: NDArray[np.float64]) -> list[str]:
     if zero[-1] and not zero.all():
         n = int(len(zero) - np.flatnonzero(~zero)[-1] - 1)
         out.append(f"the last {n} line{'s are' if n > 1 else ' is'} all zeros (an array never filled?)")
-    from ..youbot import end_effector_poses
-
     with np.errstate(all="ignore"):
         p = end_effector_poses(C)[:, :3, 3]
-        step = np.maximum(np.linalg.norm(np.diff(p, axis=0), axis=1), np.linalg.norm(np.diff(C[:, 1:3], axis=0), axis=1))
+        step = np.maximum(np.linalg.norm(np.diff(p, axis=0), axis=1),
+                          np.linalg.norm(np.diff(C[:, 1:3], axis=0), axis=1))
     if len(step) and float(step.max()) > JUMP_POSITION:
         i = int(np.argmax(step))
         out.append(f"the CSV jumps at line {i + 1}: {1000 * float(step[i]):.0f} mm in one 0.01 s line "

@@ -121,9 +121,14 @@ def run_replays(jobs: Sequence[ReplayJob], *, workers: int = 1, client: Any = No
         return results
     if client is not None:
         futures = client.map(run_job, list(jobs), pure=False)
-        got = client.gather(futures, errors="skip")
-        for i, r in enumerate(got):
-            results[i] = r
+        try:
+            for i, fut in enumerate(futures):
+                try:
+                    results[i] = fut.result()
+                except Exception as exc:  # noqa: BLE001 - a lost worker, a job's own error: that folder's
+                    results[i] = exc
+        finally:
+            client.cancel(futures)
     else:
         _preload(jobs)
         with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), initializer=_worker_start) as pool:
