@@ -8,6 +8,8 @@ its CSVs are judged by this package's own code (inference, replay).
 from __future__ import annotations
 
 import base64
+import errno
+import stat
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -25,21 +27,35 @@ from .items import (
     WARN,
     Item,
     cube_poses_item,
+    SKIP,
+    PhysicsPlan,
     files_item,
     initial_error_item,
     load_csv,
     load_xerr,
     physics_item,
+    physics_plan,
     readme_item,
     scene6_item,
     worst,
     xerr_item,
 )
-from .layout import RESULT_NAMES, FolderFiles, Layout, NotASubmission, code_files, find_layout, folder_files
+from .layout import (
+    RESULT_NAMES,
+    FolderFiles,
+    Layout,
+    NotASubmission,
+    code_files,
+    find_layout,
+    folder_files,
+    role_of,
+)
 from .xerr import XerrSeries
 
 __all__ = ["Report", "FolderReport", "grade", "GradeError", "EMBED_LIMIT"]
 
+#: README suffixes a reviewer opens as the page's README.txt / README.pdf (Markdown is plain text).
+README_AS_ASKED = (".txt", ".pdf", ".md", "")
 EMBED_LIMIT = 12 * 2**20  # [bytes] a zip's plot or video is embedded in the HTML report up to this size
 _MIME = {".png": "image/png", ".jpg": "image/jpeg", ".jpeg": "image/jpeg", ".gif": "image/gif",
          ".svg": "image/svg+xml", ".pdf": "application/pdf", ".mp4": "video/mp4", ".webm": "video/webm",
@@ -71,6 +87,7 @@ class FolderReport:
     xerr: XerrSeries | None = None
     facts: CsvFacts | None = None
     media: dict[str, Media] = field(default_factory=dict)  #: "plot", "video" (when present)
+    plan: PhysicsPlan | None = field(default=None, repr=False)  #: the replay still to run for the physics item
 
     @property
     def verdict(self) -> str:
@@ -93,6 +110,8 @@ class Report:
     physics: bool
     elapsed_s: float = 0.0
     notes: list[str] = field(default_factory=list)
+    margins: bool = True
+    engine: str = "mujoco"
 
     @property
     def verdict(self) -> str:
@@ -108,16 +127,32 @@ class Report:
 
     def to_dict(self) -> dict[str, Any]:
         return {"path": self.path, "source": self.source, "kind": self.kind, "verdict": self.verdict,
-                "exit_status": self.exit_code, "physics": self.physics, "counts": self.counts(),
+                "exit_status": self.exit_code, "physics": self.physics, "engine": self.engine,
+                "counts": self.counts(),
                 "elapsed_s": round(self.elapsed_s, 3), "notes": list(self.notes),
                 "items": [i.to_dict() for i in self.items], "folders": [f.to_dict() for f in self.folders]}
 
 
 def _kind(name: str) -> str | None:
-    for k in RESULT_NAMES:
-        if name.lower() == k.lower():
-            return k
-    return None
+    return role_of(name)[0]
+
+
+def _reference_rows(ff: FolderFiles) -> NDArray[np.float64] | None:
+    from .tables import TableError, read_table
+
+    if ff.reference is None:
+        return None
+    try:
+        return read_table(ff.reference).values
+    except TableError:
+        return None
+
+
+def _listing(folder: Path) -> list[Path]:
+    try:
+        return sorted(folder.iterdir())
+    except OSError:
+        return []
 
 
 def _media(path: Path, root: Path, embed: bool) -> Media:
@@ -132,9 +167,9 @@ def _media(path: Path, root: Path, embed: bool) -> Media:
 
 
 def grade_folder(folder: Path, name: str, root: Path, *, physics: bool, tse_initial: NDArray[np.float64],
-                 embed: bool, margins: bool = True) -> FolderReport:
+                 embed: bool, margins: bool = True, kind: str | None = "auto", engine: str = "mujoco") -> FolderReport:
     """Grade one results folder: files, cube poses, initial error, physics, X_err, README."""
-    kind = _kind(name)
+    kind = _kind(name) if kind == "auto" else kind
     ff: FolderFiles = folder_files(folder)
     configs, why = load_csv(ff)
     facts = infer_csv(configs) if configs is not None else None
@@ -144,8 +179,8 @@ def grade_folder(folder: Path, name: str, root: Path, *, physics: bool, tse_init
         files_item(ff, duration),
         scene6_item(configs, why, facts),
         cube_poses_item(kind, facts, why),
-        initial_error_item(configs, why, tse_initial, series),
-        physics_item(kind, configs, why, facts, run=physics, margins=margins),
+        initial_error_item(configs, why, tse_initial, series, _reference_rows(ff)),
+        physics_plan(kind, configs, why, facts, run=physics, engine=engine),
         xerr_item(kind, series, xwhy, facts, ff),
         readme_item(kind, ff, facts),
     ]
@@ -154,12 +189,15 @@ def grade_folder(folder: Path, name: str, root: Path, *, physics: bool, tse_init
         if p is not None:
             media[role] = _media(p, root, embed)
     if ff.plot is not None and ff.plot.suffix.lower() == ".pdf":  # show an image of it too, if there is one
-        image = next((q for q in sorted(folder.iterdir()) if q.suffix.lower() in (".png", ".jpg", ".jpeg", ".svg")
-                      and q.stem.lower() == ff.plot.stem.lower() and q.is_file() and not q.is_symlink()), None)
+        image = next((q for q in _listing(folder) if q.suffix.lower() in (".png", ".jpg", ".jpeg", ".svg")
+                      and q.stem.lower() == ff.plot.stem.lower() and not q.is_symlink() and q.is_file()), None)
         if image is not None:
             media["plot image"] = _media(image, root, embed)
     rel = folder.relative_to(root).as_posix() if folder != root else folder.name
-    return FolderReport(name, kind, rel, items, series, facts, media)
+    plan = items[4] if isinstance(items[4], PhysicsPlan) else None
+    if plan is not None:
+        items[4] = Item("physics", SKIP, "not replayed yet")
+    return FolderReport(name, kind, rel, items, series, facts, media, plan)
 
 
 def _submission_items(layout: Layout) -> list[Item]:
@@ -167,10 +205,21 @@ def _submission_items(layout: Layout) -> list[Item]:
     r = layout.readme
     if r is None:
         items.append(Item("README", FAIL, "no README.txt or README.pdf at the top of the submission"))
-    elif r.suffix.lower() in (".txt", ".pdf"):
-        items.append(Item("README", PASS, f"{r.name} ({r.stat().st_size:,} bytes)", {"file": r.name}))
     else:
-        items.append(Item("README", WARN, f"{r.name}: the page asks for README.txt or README.pdf", {"file": r.name}))
+        try:
+            size = r.stat().st_size
+        except OSError as exc:
+            size = -1
+            items.append(Item("README", FAIL, f"found {r.name}: cannot read it ({exc.strerror or exc})",
+                              {"file": r.name}))
+        if size == 0:
+            items.append(Item("README", FAIL, f"{r.name} is empty", {"file": r.name}))
+        elif size > 0 and r.suffix.lower() in README_AS_ASKED:
+            note = "" if r.suffix.lower() in (".txt", ".pdf") else " (plain text, read as README.txt)"
+            items.append(Item("README", PASS, f"{r.name} ({size:,} bytes){note}", {"file": r.name}))
+        elif size > 0:
+            items.append(Item("README", WARN, f"{r.name}: the page asks for README.txt or README.pdf "
+                              "(read it by hand)", {"file": r.name}))
     if layout.code is None:
         items.append(Item("code", FAIL, "no code/ folder"))
     else:
@@ -183,36 +232,53 @@ def _submission_items(layout: Layout) -> list[Item]:
             items.append(Item("code", PASS, f"{layout.code.name}/: {n} source file{'s' if n > 1 else ''} ({listed}); "
                               "not run (a submission is untrusted)", {"files": counts}))
     missing = [n for n in RESULT_NAMES if n not in layout.results]
-    found = ", ".join(layout.results[n].name for n in RESULT_NAMES if n in layout.results)
+    found = ", ".join(f"{layout.results[n].name}" + (f" ({len(layout.variants[n])} variants)"
+                                                      if n in layout.variants else "")
+                      for n in RESULT_NAMES if n in layout.results)
     extra = f"; also {', '.join(layout.extra_results)} (not graded)" if layout.extra_results else ""
+    mapped = {"mapped": {n: layout.results[n].name for n in layout.results}, "missing": missing,
+              "variants": {n: [v.name for v in vs] for n, vs in layout.variants.items()}}
+    where = (layout.results_folder.name + "/") if layout.results_folder not in (None, layout.root) else ""
     if missing:
+        hint = ""
+        if layout.extra_results:
+            hint = " (a folder of another name holding the role? name it best, overshoot or newTask)"
         items.append(Item("results", FAIL, f"missing results/{', results/'.join(missing)}"
-                          + (f" (found {found})" if found else "") + extra, {"missing": missing}))
+                          + (f" (found {found})" if found else "") + extra + hint
+                          + (f" ({'; '.join(layout.notes)})" if layout.notes else ""), mapped))
     else:
-        items.append(Item("results", WARN if layout.notes else PASS, f"results/: {found}{extra}"
-                          + (f" ({'; '.join(layout.notes)})" if layout.notes else ""), {"missing": []}))
+        items.append(Item("results", PASS, f"{where or 'results/'}: {found}{extra}"
+                          + (f" ({'; '.join(layout.notes)})" if layout.notes else ""), mapped))
     return items
 
 
 def _grade_layout(layout: Layout, display: str, source: str, *, physics: bool,
-                  tse_initial: NDArray[np.float64], margins: bool) -> Report:
+                  tse_initial: NDArray[np.float64], margins: bool, engine: str = "mujoco") -> Report:
     embed = source == "zip"
     if layout.kind == "submission":
         items = _submission_items(layout)
-        folders = [grade_folder(layout.results[n], n, layout.root, physics=physics, tse_initial=tse_initial,
-                                embed=embed, margins=margins) for n in RESULT_NAMES if n in layout.results]
+        folders = []
+        for n in RESULT_NAMES:
+            if n not in layout.results:
+                continue
+            for sub in layout.variants.get(n, [layout.results[n]]):
+                label = n if sub == layout.results[n] else f"{n}/{sub.name}"
+                folders.append(grade_folder(sub, label, layout.root, physics=physics, tse_initial=tse_initial,
+                                            embed=embed, margins=margins, kind=n, engine=engine))
     else:
         items = []
         folders = [grade_folder(layout.root, layout.root.name, layout.root.parent, physics=physics,
-                                tse_initial=tse_initial, embed=embed, margins=margins)]
-    return Report(display, source, layout.kind, items, folders, physics, notes=list(layout.notes))
+                                tse_initial=tse_initial, embed=embed, margins=margins, engine=engine)]
+    return Report(display, source, layout.kind, items, folders, physics, notes=list(layout.notes),
+                  margins=margins, engine=engine)
 
 
 def grade(path: str | Path, *, physics: bool = True, tse_initial: npt.ArrayLike | None = None,
-          margins: bool = True) -> Report:
+          margins: bool = True, engine: str = "mujoco", jobs: int = 1, client: Any = None) -> Report:
     """Grade ``path``: a submission folder or .zip, or one results folder.
 
-    ``physics`` replays each CSV; ``margins`` then also probes each success for a 5 mm robustness margin.
+    ``physics`` replays each CSV in ``engine``; ``margins`` then also probes each success for a 5 mm
+    robustness margin.  The replays run in ``jobs`` local processes, or on the Dask ``client``.
 
     Raises GradeError (one line) when ``path`` is not a submission, or a zip is refused.
 
@@ -220,28 +286,77 @@ def grade(path: str | Path, *, physics: bool = True, tse_initial: npt.ArrayLike 
     Output: ``Report(verdict="PASS", folders=[best, overshoot, newTask], ...)``
     """
     start = time.perf_counter()
+    report = _read(path, physics=physics, tse_initial=tse_initial, margins=margins, engine=engine)
+    resolve_physics([report], jobs=jobs, client=client)
+    report.elapsed_s = time.perf_counter() - start
+    return report
+
+
+def _read(path: str | Path, *, physics: bool, tse_initial: npt.ArrayLike | None, margins: bool,
+          engine: str) -> Report:
+    """A report with every item but physics judged (its replays planned on the folders)."""
+    start = time.perf_counter()
     p = Path(path)
     T = PAGE_TSE_INITIAL if tse_initial is None else np.asarray(tse_initial, dtype=float)
-    if not p.exists():
-        raise GradeError(f"{p}: no such file or folder")
     try:
-        if p.is_dir():
+        st = p.lstat()
+    except OSError as exc:
+        raise GradeError(f"{p}: {'no such file or folder' if exc.errno == errno.ENOENT else exc.strerror or exc}"
+                         ) from None
+    try:
+        if stat.S_ISLNK(st.st_mode):
+            st = p.stat()  # PATH itself may be a link the user made; inside it no link is followed
+        if stat.S_ISDIR(st.st_mode):
             report = _grade_layout(find_layout(p), str(p), "folder", physics=physics, tse_initial=T,
-                                   margins=margins)
-        elif p.is_file():
+                                   margins=margins, engine=engine)
+        elif stat.S_ISREG(st.st_mode):
             with unpacked(p) as root:
                 try:
                     layout = find_layout(root)
                 except NotASubmission:
                     raise GradeError(f"{p}: not a submission (no results/ folder) and not a results folder "
                                      "(no Scene 6 CSV of 13 numbers a line)") from None
-                report = _grade_layout(layout, str(p), "zip", physics=physics, tse_initial=T, margins=margins)
+                report = _grade_layout(layout, str(p), "zip", physics=physics, tse_initial=T, margins=margins,
+                                       engine=engine)
         else:
             raise GradeError(f"{p}: not a file or folder")
     except (ArchiveError, NotASubmission) as exc:
         raise GradeError(str(exc)) from None
+    except OSError as exc:
+        raise GradeError(f"{p}: cannot read: {exc.strerror or exc}") from None
     report.elapsed_s = time.perf_counter() - start
     return report
+
+
+def resolve_physics(reports: list[Report], *, jobs: int = 1, client: Any = None) -> None:
+    """Run every planned replay of ``reports`` together and fill in their physics items."""
+    from .items import MARGIN_TOLERANCE, MARGIN_WARN
+    from .replays import DIRECTIONS, ReplayJob, run_replays
+
+    folders = [f for r in reports for f in r.folders if f.plan is not None]
+    margins = {id(f): r.margins for r in reports for f in r.folders}
+    work: list[ReplayJob] = []
+    for i, f in enumerate(folders):
+        plan = f.plan
+        work.append(ReplayJob(i, plan.task, plan.configs, plan.engine))
+        if margins[id(f)]:
+            work.extend(ReplayJob(i, plan.task, plan.configs, plan.engine, d, MARGIN_WARN, MARGIN_TOLERANCE)
+                        for d in DIRECTIONS)
+    if not work:
+        return
+
+    def keep(job: ReplayJob, plain: dict[int, Any]) -> bool:
+        r = plain.get(job.folder)
+        return r is not None and not isinstance(r, Exception) and physics_item(folders[job.folder].plan, r,
+                                                                               None).verdict in (PASS, WARN)
+
+    results = run_replays(work, workers=jobs, client=client, keep=keep)
+    for i, f in enumerate(folders):
+        mine = [(job, res) for job, res in zip(work, results, strict=True) if job.folder == i]
+        plain = next(res for job, res in mine if job.direction is None)
+        probes = [res for job, res in mine if job.direction is not None and res is not None]
+        f.items[4] = physics_item(f.plan, plain, probes if margins[id(f)] and probes else None)
+        f.plan = None
 
 
 def overall_line(report: Report) -> str:
