@@ -328,9 +328,9 @@ def _banner(conn, stop):
 def test_sweep_scheduler_that_is_not_dask_is_one_line_within_a_stated_time(tmp_path, capsys, monkeypatch,
                                                                              behave):
     pytest.importorskip("distributed")
-    from youbot_capstone import sweep
+    from youbot_capstone import cluster
 
-    monkeypatch.setattr(sweep, "CONNECT_TIMEOUT", 1.5)  # the bound, shortened for the test
+    monkeypatch.setattr(cluster, "CONNECT_TIMEOUT", 1.5)  # the bound, shortened for the test
     server = _Listener(behave)
     try:
         t0 = time.monotonic()

@@ -272,9 +272,9 @@ def main_(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     rng = random.Random(args.seed)
     os.environ.setdefault("YOUBOT_CAPSTONE_PLOT_PROCESS", "0")
-    from youbot_capstone import sweep
+    from youbot_capstone import cluster
 
-    sweep.CONNECT_TIMEOUT = 2.0  # the listeners' cases end within 2 × this
+    cluster.CONNECT_TIMEOUT = 2.0  # the listeners' cases end within 2 × this
     listeners = {kind: Listener(kind) for kind in ("silent", "http", "echo", "trickle", "huge")}
     tried = broke = 0
     slowest = (0.0, [])

@@ -149,7 +149,7 @@ def run_grade(args: argparse.Namespace) -> int:
             return _fail(str(exc), as_json)
     client = None
     if getattr(args, "scheduler", None) is not None and not args.no_physics:
-        from ..sweep import SchedulerError, connect
+        from ..cluster import SchedulerError, connect
 
         try:
             client = connect(args.scheduler)

@@ -24,11 +24,11 @@ from .infer import PAGE_TSE_INITIAL, CsvFacts, infer_csv
 from .items import (
     FAIL,
     PASS,
+    SKIP,
     WARN,
     Item,
-    cube_poses_item,
-    SKIP,
     PhysicsPlan,
+    cube_poses_item,
     files_item,
     initial_error_item,
     load_csv,
