@@ -159,7 +159,7 @@ def test_friction_scaling_multiplies_every_pair_in_both_engines():
     pad, cube, floor = bt.body_friction()
     assert mu == pytest.approx(0.1) and pad * cube == pytest.approx(0.1) and cube * floor == pytest.approx(0.07)
     with pytest.raises(ValueError):
-        scale_friction("ode", None, 0.5)
+        scale_friction("physx", None, 0.5)
 
 
 def test_margin_is_monotone_inside_succeeds_beyond_fails(task, configs, good):
@@ -215,7 +215,7 @@ def test_cli_engine_bullet_without_pybullet_exits_2_naming_the_extra(capsys, mon
 
 def test_cli_refuses_an_unknown_engine(capsys):
     with pytest.raises(SystemExit) as exc:
-        cli(str(RESULTS / "best"), "--engine", "ode")
+        cli(str(RESULTS / "best"), "--engine", "physx")
     assert exc.value.code == 2
 
 
@@ -238,4 +238,4 @@ def test_sweep_task_replayed_in_both_engines_agrees():
     assert "verdicts agree on 1/1 tasks" in report and "engines: landing points apart" in report
     assert engines_of("both") == ("mujoco", "bullet")
     with pytest.raises(ValueError):
-        replay_figures(None, np.zeros((2, 13)), "ode")
+        replay_figures(None, np.zeros((2, 13)), "physx")

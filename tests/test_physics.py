@@ -345,7 +345,7 @@ def test_core_drives_any_backend_from_the_registry(monkeypatch, configs):
 
 def test_unknown_engine_and_negative_hold_are_refused(configs):
     with pytest.raises(ValueError, match="engine must be one of"):
-        replay(default_task(), configs[:10], engine="ode")
+        replay(default_task(), configs[:10], engine="physx")
     with pytest.raises(ValueError, match="hold must be >= 0 s"):
         replay(default_task(), configs[:10], hold=-1.0)
 

@@ -260,10 +260,13 @@ Replay a CSV in the MuJoCo stand-in for CoppeliaSim Scene 6 (contact physics for
 cube and the floor; every other joint follows the CSV exactly) and say where the cube ended.  The
 cube starts at TASK's cube.initial; success means it rests on the floor within 2 cm and 10° of
 cube.goal.  --video renders the replay to an MP4 (offscreen; set MUJOCO_GL=egl on a headless machine).
---engine bullet replays in PyBullet instead (a second, independently built model); --margins also
-finds how far the cube's start may move, and the friction drop, before the cube no longer arrives.
+--engine bullet replays in PyBullet instead (a second, independently built model), --engine ode in
+the Open Dynamics Engine, the engine Scene 6 runs, with CoppeliaSim's ODE defaults (a 5 ms step;
+--timestep 0.01 is Scene 6's simulation step); --margins also finds how far the cube's start may
+move, and the friction drop, before the cube no longer arrives.  docs/engines.md compares the three.
 
-Needs the optional extra:  pip install -e ".[sim]"  (for --engine bullet: ".[bullet]")
+Needs the optional extra:  pip install -e ".[sim]"  (for --engine bullet: ".[bullet]"; for --engine
+ode the system's ODE library: apt-get install libode8, or brew install ode)
 
 exit status: 0 the cube ended at the goal, 1 it did not, 2 bad input
 """
@@ -327,17 +330,17 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if not 1 <= args.jobs <= MAX_JOBS:
         return _fail(f"--jobs: must be from 1 to {MAX_JOBS}")
     if args.obstacles and args.physics and args.engine != "mujoco":
-        return _fail("--engine: bullet does not model obstacles yet; use --engine mujoco with --obstacles")
+        return _fail(f"--engine: {args.engine} does not model obstacles yet; use --engine mujoco with --obstacles")
     if args.throw and args.engine != "mujoco":
         return _fail("--engine: throw tasks are replayed in MuJoCo only; drop --engine with --throw")
     if args.physics or args.throw:
-        from .physics.bullet import import_pybullet
-        from .physics.scene import MissingSimDependency, import_mujoco
+        from .physics.agreement import engines_of
+        from .physics.cli import ENGINE_IMPORTS
+        from .physics.scene import MissingSimDependency
 
         try:
-            import_mujoco() if args.engine != "bullet" else import_pybullet()
-            if args.engine == "both":
-                import_pybullet()
+            for engine in engines_of(args.engine):
+                ENGINE_IMPORTS[engine]()
         except MissingSimDependency as exc:
             return _fail(str(exc))
     if args.out is not None and not args.out.strip():
@@ -537,8 +540,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--throw", action="store_true",
                    help="throw tasks: random targets in the throw envelope, each replayed (landing error "
                         "median / 90th percentile / worst, success rate, shift at a 1 ms step) [sim extra]")
-    p.add_argument("--engine", choices=("mujoco", "bullet", "both"), default="mujoco",
-                   help="with --physics: the engine, or both (verdicts compared) [bullet extra]")
+    p.add_argument("--engine", choices=("mujoco", "bullet", "ode", "both", "all"), default="mujoco",
+                   help="with --physics: the engine; both (MuJoCo and Bullet) or all (and ODE): verdicts "
+                        "compared [bullet extra; ode: the system's libode]")
     p.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="run the tasks on a Dask distributed cluster, e.g. tcp://scheduler-host:8786 [cluster extra]")
     p.add_argument("--obstacles", type=int, default=0, metavar="K",

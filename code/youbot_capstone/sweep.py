@@ -86,7 +86,7 @@ class SweepOptions:
     physics: bool = False  #: also replay the CSV in the physics stand-in
     obstacles: int = 0  #: random boxes and cylinders added to each task (planned around with OMPL)
     throw: bool = False  #: throw tasks (``throw.sweep``): random targets, replayed (physics implied)
-    engine: str = "mujoco"  #: with physics: "mujoco", "bullet", or "both" (replayed in each, compared)
+    engine: str = "mujoco"  #: with physics: "mujoco", "bullet", "ode", "both" or "all" (replayed in each, compared)
 
 
 def _floor_point(rng: np.random.Generator, centre: np.ndarray) -> list[float]:
@@ -197,7 +197,7 @@ def run_one(args: tuple[int, int, SweepOptions | bool]) -> SweepOutcome:
         elif options.physics:
             from .physics.agreement import replay_figures
 
-            more, trouble = replay_figures(task, configs, options.engine)  # "both": compared too
+            more, trouble = replay_figures(task, configs, options.engine)  # "both", "all": compared too
             figures.update(more)
             problems.extend(trouble)
     except Exception as exc:  # a task the program refuses or crashes on is a failure to report
@@ -235,6 +235,12 @@ _WORST = [
     ("bullet_position_mm", "bullet: cube position error", "mm", abs),
     ("bullet_yaw_deg", "bullet: cube yaw error", "°", abs),
     ("bullet_slip_mm", "bullet: slip in the grasp", "mm", abs),
+    ("ode_position_mm", "ode: cube position error", "mm", abs),
+    ("ode_yaw_deg", "ode: cube yaw error", "°", abs),
+    ("ode_slip_mm", "ode: slip in the grasp", "mm", abs),
+    ("gap_mujoco_bullet_mm", "engines: mujoco-bullet apart", "mm", abs),
+    ("gap_mujoco_ode_mm", "engines: mujoco-ode apart", "mm", abs),
+    ("gap_bullet_ode_mm", "engines: bullet-ode apart", "mm", abs),
     ("engines_gap_mm", "engines: landing points apart", "mm", abs),
 ]
 
@@ -256,7 +262,7 @@ class Summary:
         self.no_path = 0  #: failures that are "no collision-free path" (not a wrong CSV)
         self.throws: list[dict[str, Any]] = []  #: each throw's few landing figures (for percentiles)
         self._seen: set[int] = set()
-        self.compared = self.agreed = 0  #: tasks replayed in both engines, and how many verdicts agreed
+        self.compared = self.agreed = 0  #: tasks replayed in several engines, and how many verdicts agreed
 
     def add(self, o: SweepOutcome) -> None:
         if o.index in self._seen:  # a rescheduled task reported twice counts once

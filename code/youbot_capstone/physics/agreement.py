@@ -1,12 +1,15 @@
-"""One CSV replayed in one engine or in both, as a sweep's figures and problems (``sweep --physics``).
+"""One CSV replayed in one engine, or in several and compared: a sweep's figures and problems (``sweep --physics``).
 
-``replay_figures(task, configs, "both")`` replays in MuJoCo and in Bullet and compares: the verdicts
-must agree, and the landing points are reported (``engines_gap_mm``).  A disagreement is a problem
-of that task, so the sweep prints it with the task file: a finding to explain, not to tune away.
+``replay_figures(task, configs, "all")`` replays in MuJoCo, Bullet and ODE and compares (``"both"``:
+MuJoCo and Bullet): the verdicts must agree, and the landing points are reported (``engines_gap_mm``,
+the largest distance between two engines' final cube centres, and each pair's ``gap_<a>_<b>_mm``).
+A disagreement is a problem of that task, so the sweep prints it with the task file: a finding to
+explain, not to tune away.  Each engine replays at its own default step (``Backend.default_timestep``).
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 from typing import Any
 
@@ -14,20 +17,26 @@ import numpy as np
 
 from .replay import ReplayResult, replay
 
-__all__ = ["ENGINE_CHOICES", "engines_of", "replay_figures"]
+__all__ = ["ENGINE_CHOICES", "PREFIX", "engines_of", "replay_figures"]
 
-#: What ``sweep --engine`` accepts: one engine, or both (compared).
-ENGINE_CHOICES = ("mujoco", "bullet", "both")
+#: What ``sweep --engine`` accepts: one engine, both (MuJoCo and Bullet) or all three (compared).
+ENGINE_CHOICES = ("mujoco", "bullet", "ode", "both", "all")
 
 #: Figure-key prefix of each engine's results (MuJoCo keeps the sweep's original "physics_" keys).
-_PREFIX = {"mujoco": "physics", "bullet": "bullet"}
+PREFIX = {"mujoco": "physics", "bullet": "bullet", "ode": "ode"}
+
+_GROUPS = {"both": ("mujoco", "bullet"), "all": ("mujoco", "bullet", "ode")}
 
 
 def engines_of(choice: str) -> tuple[str, ...]:
-    """The engines a choice of ``ENGINE_CHOICES`` replays in, MuJoCo first."""
+    """The engines a choice of ``ENGINE_CHOICES`` replays in, MuJoCo first.
+
+    Example Input: ``engines_of("all")``
+    Output: ``("mujoco", "bullet", "ode")``
+    """
     if choice not in ENGINE_CHOICES:
         raise ValueError(f"engine must be one of {', '.join(ENGINE_CHOICES)}, got {choice!r}")
-    return ("mujoco", "bullet") if choice == "both" else (choice,)
+    return _GROUPS.get(choice, (choice,))
 
 
 def _describe(r: ReplayResult) -> str:
@@ -39,15 +48,16 @@ def replay_figures(task: Any, configs: np.ndarray, choice: str = "mujoco") -> tu
     """(figures, problems) of replaying ``configs`` in the engine(s) of ``choice``.
 
     Per engine: ``<prefix>_position_mm``, ``<prefix>_yaw_deg``, ``<prefix>_slip_mm`` and
-    ``<prefix>_success`` (prefix ``physics`` for MuJoCo, ``bullet`` for Bullet).  With both:
-    ``engines_agree`` (the verdicts are the same) and ``engines_gap_mm`` (the horizontal distance
-    between the two final cube centres).  Problems: each engine's failure, and a disagreement.
+    ``<prefix>_success`` (prefix ``physics`` for MuJoCo, ``bullet``, ``ode``).  With several:
+    ``engines_agree`` (every verdict the same), ``engines_gap_mm`` (the largest horizontal distance
+    between two engines' final cube centres) and ``gap_<a>_<b>_mm`` for each pair.  Problems: each
+    engine's failure, and a disagreement.
     """
     results = {e: replay(task, configs, engine=e) for e in engines_of(choice)}
     figures: dict[str, Any] = {}
     problems: list[str] = []
     for engine, r in results.items():
-        key = _PREFIX[engine]
+        key = PREFIX[engine]
         figures[f"{key}_position_mm"] = 1000 * r.position_error_m
         figures[f"{key}_yaw_deg"] = math.degrees(r.yaw_error_rad)
         figures[f"{key}_slip_mm"] = 1000 * r.max_slip_m
@@ -58,10 +68,15 @@ def replay_figures(task: Any, configs: np.ndarray, choice: str = "mujoco") -> tu
                 f"{prefix}: the cube ended {1000 * r.position_error_m:.1f} mm and "
                 f"{math.degrees(r.yaw_error_rad):.1f}° from the goal"
             )
-    if len(results) == 2:
-        a, b = results["mujoco"], results["bullet"]
-        figures["engines_agree"] = a.success == b.success
-        figures["engines_gap_mm"] = 1000 * math.dist(a.cube_final[:2], b.cube_final[:2])
-        if a.success != b.success:
-            problems.append(f"the engines disagree: {_describe(a)}, {_describe(b)}")
+    if len(results) > 1:
+        verdicts = {r.success for r in results.values()}
+        figures["engines_agree"] = len(verdicts) == 1
+        gaps = {}
+        for (a, ra), (b, rb) in itertools.combinations(results.items(), 2):
+            gaps[f"gap_{a}_{b}_mm"] = 1000 * math.dist(ra.cube_final[:2], rb.cube_final[:2])
+        figures["engines_gap_mm"] = max(gaps.values())
+        if len(results) > 2:
+            figures.update(gaps)
+        if len(verdicts) > 1:
+            problems.append("the engines disagree: " + ", ".join(_describe(r) for r in results.values()))
     return figures, problems

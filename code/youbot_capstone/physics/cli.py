@@ -8,6 +8,7 @@ Example::
     youbot-capstone replay results/best                      # results/best/youbot.csv
     youbot-capstone replay results/best --json --video results/best/youbot_mujoco.mp4
     youbot-capstone replay results/best --engine bullet --margins
+    youbot-capstone replay results/best --engine ode --timestep 0.01
 """
 
 from __future__ import annotations
@@ -23,7 +24,10 @@ from ..errors import folder_problem, is_dir, safe_text
 from ..feasibility import check_replay_work
 from ..task import TaskError, load_task, task_path
 from .bullet import import_pybullet
+from .core import engine_fact
+from .isolate import EngineCrashed
 from .margins import replay_margins
+from .ode_backend import import_ode
 from .replay import ENGINES, CsvError, read_csv, replay, validate_configs
 from .scene import MissingSimDependency, PhysicsParameters, import_mujoco, substeps_per_line
 from .video import import_imageio, render_video
@@ -32,6 +36,8 @@ __all__ = ["add_replay_arguments", "run_replay", "main", "CSV_FILE"]
 
 CSV_FILE = "youbot.csv"  #: the CSV a TASK folder holds (``outputs.CSV_NAME``), played without --csv
 ENGINE_CHOICES = tuple(ENGINES)  #: --engine's choices, "mujoco" first
+#: engine -> the function that loads its package (or library), raising MissingSimDependency with the fix
+ENGINE_IMPORTS = {"mujoco": import_mujoco, "bullet": import_pybullet, "ode": import_ode}
 EXIT_OK, EXIT_MISSED, EXIT_USAGE = 0, 1, 2
 MAX_VIDEO_NAME = 200  # [bytes] the video's temporary name adds ~20 to it, and a name may have 255
 
@@ -64,7 +70,8 @@ def add_replay_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPa
         "--engine",
         choices=ENGINE_CHOICES,
         default="mujoco",
-        help='the physics engine (default: mujoco); bullet needs pip install -e ".[bullet]", videos are MuJoCo\'s',
+        help='the physics engine (default: mujoco); bullet needs pip install -e ".[bullet]", ode the system\'s '
+        "libode (apt-get install libode8, brew install ode); videos are MuJoCo's",
     )
     parser.add_argument(
         "--margins",
@@ -76,8 +83,9 @@ def add_replay_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPa
         "--timestep",
         metavar="SECONDS",
         type=float,
-        default=0.002,
-        help="physics step: 0.01 s divided by an integer >= 5 (default: 0.002)",
+        default=None,
+        help="physics step: 0.01 s divided by an integer >= 5, for ode >= 1 (default: 0.002; ode 0.005, "
+        "CoppeliaSim's ODE step; 0.01 is Scene 6's simulation step)",
     )
     parser.add_argument(
         "--respondable-chassis",
@@ -95,8 +103,8 @@ def _fail(message: str) -> int:
 def run_replay(args: argparse.Namespace) -> int:
     """Replay the CSV of ``args`` (from ``add_replay_arguments``) and print the verdict.
 
-    Returns 0 when the cube ends at the goal, 1 when it does not, 2 on a bad task, CSV, option, or a
-    missing engine package (one line on stderr each).
+    Returns 0 when the cube ends at the goal, 1 when it does not, 2 on a bad task, CSV, option, a
+    missing engine package, or an engine that crashed (one line on stderr each).
     """
     try:
         task = load_task(args.task)
@@ -107,8 +115,9 @@ def run_replay(args: argparse.Namespace) -> int:
         configs = read_csv(csv_path)
     except CsvError as exc:
         return _fail(str(exc))
+    timestep = args.timestep if args.timestep is not None else engine_fact(args.engine, "default_timestep")
     try:
-        substeps = substeps_per_line(args.timestep)
+        substeps = substeps_per_line(timestep, engine_fact(args.engine, "min_substeps"))
     except ValueError as exc:
         return _fail(f"--timestep: {exc}")
     too_much = check_replay_work(len(configs), substeps)
@@ -150,22 +159,25 @@ def run_replay(args: argparse.Namespace) -> int:
         if getattr(task, "obstacles", ()):
             return _fail(f"--engine: {args.engine} does not model obstacles yet; replay this task with mujoco")
     try:
-        import_pybullet() if args.engine == "bullet" else import_mujoco()
+        ENGINE_IMPORTS[args.engine]()
         if video is not None:
             import_imageio()
     except MissingSimDependency as exc:
         return _fail(str(exc))
 
     params = PhysicsParameters(respondable_chassis=True) if getattr(args, "respondable_chassis", False) else None
-    if video is None:
-        result = replay(task, configs, engine=args.engine, timestep=args.timestep, params=params)
-    else:
-        result = render_video(task, configs, video, timestep=args.timestep, progress=True, still=still,
-                              params=params)
+    try:
+        if video is None:
+            result = replay(task, configs, engine=args.engine, timestep=timestep, params=params)
+        else:
+            result = render_video(task, configs, video, timestep=timestep, progress=True, still=still,
+                                  params=params)
+    except EngineCrashed as exc:
+        return _fail(f"--engine {args.engine}: the engine crashed on this CSV: {exc}")
 
     print(
         f"replay: {safe_text(csv_path)} ({result.lines} lines, {result.duration_s:.2f} s) on {task.source}, "
-        f"timestep {1000 * result.timestep_s:g} ms, {result.wall_time_s:.2f} s"
+        f"{result.engine}, timestep {1000 * result.timestep_s:g} ms, {result.wall_time_s:.2f} s"
     )
     for line in result.summary():
         print(line)
@@ -176,10 +188,13 @@ def run_replay(args: argparse.Namespace) -> int:
         def progress(step: str) -> None:  # a live line on a terminal only (the search takes ~36 replays)
             print(f"\rmargins: {step:60.60s}", end="", file=sys.stderr, flush=True)
 
-        margins = replay_margins(
-            task, configs, engine=args.engine, timestep=args.timestep, params=params, nominal=result,
-            progress=progress if sys.stderr.isatty() else None,
-        )
+        try:
+            margins = replay_margins(
+                task, configs, engine=args.engine, timestep=timestep, params=params, nominal=result,
+                progress=progress if sys.stderr.isatty() else None,
+            )
+        except EngineCrashed as exc:
+            return _fail(f"--margins: the {args.engine} engine crashed on a shifted replay: {exc}")
         if sys.stderr.isatty():
             print(file=sys.stderr)
         for line in margins.table():

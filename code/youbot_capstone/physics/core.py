@@ -52,6 +52,8 @@ __all__ = [
     "ReplayResult",
     "ReplayTrace",
     "YAW_TOLERANCE",
+    "backend_class",
+    "engine_fact",
     "make_backend",
     "replay",
     "substeps_per_line",
@@ -82,16 +84,30 @@ THROW_KEYS = ("throw_target", "landing_point", "landing_error_m", "flight_distan
 
 #: More physics steps per CSV line than this would only cost time (0.1 ms already agrees with 2 ms).
 MAX_SUBSTEPS = 100
+#: The per-engine facts a backend class may state (``engine_fact``), and their values when it does not:
+MIN_SUBSTEPS = 5  #: fewest physics steps a line (MuJoCo's and Bullet's contacts need >= 5)
+DEFAULT_TIMESTEP = 0.002  # [s] the step a replay takes when none is given
 
 #: engine name -> "module:class" of its backend, relative to this package; imported on first use.
 ENGINES: dict[str, str] = {
     "mujoco": ".mujoco_backend:MujocoBackend",
     "bullet": ".bullet:BulletBackend",
+    "ode": ".ode_backend:OdeBackend",
+}
+
+#: fact name -> its value for a backend class that does not set it (see ``Backend``)
+ENGINE_FACTS: dict[str, Any] = {
+    "min_substeps": MIN_SUBSTEPS,
+    "default_timestep": DEFAULT_TIMESTEP,
+    "isolated": False,
 }
 
 
-def substeps_per_line(timestep: float) -> int:
-    """Physics steps per CSV line (0.01 s) for ``timestep`` [s]; must divide 0.01 into >= 5 steps.
+def substeps_per_line(timestep: float, minimum: int = MIN_SUBSTEPS) -> int:
+    """Physics steps per CSV line (0.01 s) for ``timestep`` [s]; must divide 0.01 into >= ``minimum`` steps.
+
+    ``minimum`` is the engine's ``Backend.min_substeps`` (``engine_fact``): 5 for MuJoCo and Bullet,
+    1 for ODE, which runs at Scene 6's own 10 ms step too.
 
     Example Input: ``substeps_per_line(0.002)``
     Output: ``5``
@@ -99,10 +115,11 @@ def substeps_per_line(timestep: float) -> int:
     if not (isinstance(timestep, (int, float)) and math.isfinite(timestep) and timestep > 0.0):
         raise ValueError(f"timestep must be a positive number of seconds, got {timestep!r}")
     n = round(DT / timestep) if timestep >= DT / MAX_SUBSTEPS else MAX_SUBSTEPS + 1
-    if n < 5 or n > MAX_SUBSTEPS or abs(n * timestep - DT) > 1e-9 * DT:
+    if n < minimum or n > MAX_SUBSTEPS or abs(n * timestep - DT) > 1e-9 * DT:
+        examples = ", ".join(f"{t:g}" for t in (0.01, 0.005, 0.002, 0.001, 0.0005) if DT / t >= minimum - 1e-9)
         raise ValueError(
-            f"timestep must divide the 0.01 s CSV line into 5 to {MAX_SUBSTEPS} equal steps "
-            f"(0.002, 0.001, 0.0005, ...), got {timestep:g}"
+            f"timestep must divide the 0.01 s CSV line into {minimum} to {MAX_SUBSTEPS} equal steps "
+            f"({', '.join(examples.split(', ')[:3])}, ...), got {timestep:g}"
         )
     return n
 
@@ -146,6 +163,10 @@ class Backend(Protocol):
 
     name: str  #: the engine's name in ``ENGINES`` (``ReplayResult.engine``)
     timestep: float  #: physics step [s]
+    #: [m/s] the grasp is established (the slip's reference line) once the held fingers move slower
+    #: than this; ``FINGER_STILL`` for MuJoCo and Bullet.  An engine whose fingers never come that
+    #: still at its step (ODE at 10 ms) states its own.
+    grasp_still_speed: float
     columns: NDArray[np.intp]  #: the CSV columns (of 0..11) of the prescribed joints, in ``step``'s order
     finger_speed: float  #: [m/s] how fast the finger target ramps on a gripper change
 
@@ -169,6 +190,35 @@ class Backend(Protocol):
 
     def close(self) -> None: ...
 
+    # Facts of the engine, read from the class before a scene is built (``engine_fact``; optional,
+    # ``ENGINE_FACTS`` holds the values of a class that does not set them):
+    #   min_substeps: int        fewest physics steps a CSV line (``substeps_per_line``'s minimum)
+    #   default_timestep: float  [s] the step of a replay that names none
+    #   isolated: bool           the engine can end its process on an internal error: ``replay``
+    #                            runs it in a child process (``isolate.call_in_child``)
+
+
+def backend_class(engine: str) -> type:
+    """The backend class of ``engine`` (a key of ``ENGINES``); imports its module, not its engine.
+
+    Raises ``ValueError`` for an unknown engine.
+    """
+    if engine not in ENGINES:
+        raise ValueError(f"engine must be one of {', '.join(sorted(ENGINES))}, got {engine!r}")
+    module_name, _, class_name = ENGINES[engine].partition(":")
+    module = importlib.import_module(module_name, __package__)
+    cls: type = getattr(module, class_name)
+    return cls
+
+
+def engine_fact(engine: str, fact: str) -> Any:
+    """A fact of ``engine``'s backend class (a key of ``ENGINE_FACTS``), or its default.
+
+    Example Input: ``engine_fact("mujoco", "min_substeps")``
+    Output: ``5``
+    """
+    return getattr(backend_class(engine), fact, ENGINE_FACTS[fact])
+
 
 def make_backend(engine: str, task: Any, *, timestep: float, params: Any = None) -> Backend:
     """The backend of ``engine`` (a key of ``ENGINES``) for ``task``; imports its module now.
@@ -176,11 +226,7 @@ def make_backend(engine: str, task: Any, *, timestep: float, params: Any = None)
     Raises ``ValueError`` for an unknown engine; a missing optional dependency raises the backend's
     own ``ImportError`` subclass with the one-line fix (MuJoCo: ``MissingSimDependency``).
     """
-    if engine not in ENGINES:
-        raise ValueError(f"engine must be one of {', '.join(sorted(ENGINES))}, got {engine!r}")
-    module_name, _, class_name = ENGINES[engine].partition(":")
-    module = importlib.import_module(module_name, __package__)
-    backend: Backend = getattr(module, class_name)(task, timestep=timestep, params=params)
+    backend: Backend = backend_class(engine)(task, timestep=timestep, params=params)
     return backend
 
 
@@ -410,7 +456,8 @@ class Player:
         self.throw_target = None if throw_target is None else np.asarray(throw_target, dtype=float)
         self.flight: FlightRecorder | None = None
         self.timestep = float(backend.timestep)
-        self.substeps = n = substeps_per_line(self.timestep)
+        self.substeps = n = substeps_per_line(self.timestep, getattr(backend, "min_substeps", MIN_SUBSTEPS))
+        self.grasp_still_speed = float(getattr(backend, "grasp_still_speed", FINGER_STILL))
         self.configs = configs
         self.cube_initial = np.asarray(cube_initial, dtype=float)
         self.cube_goal = np.asarray(cube_goal, dtype=float)
@@ -661,7 +708,7 @@ class Player:
         # have stopped (the close has ended at the force limit), so centring the cube is not slip.
         edges = np.flatnonzero(np.diff(np.concatenate(([0], closed.astype(int), [0]))))
         for a, b in zip(edges[::2], edges[1::2], strict=True):
-            settled_grip = held[a:b] & (np.abs(tr.finger_speed[a:b]) < FINGER_STILL)
+            settled_grip = held[a:b] & (np.abs(tr.finger_speed[a:b]) < self.grasp_still_speed)
             if not settled_grip.any():
                 continue
             ref = a + int(np.argmax(settled_grip))
@@ -687,7 +734,7 @@ def replay(
     configs: npt.ArrayLike,
     *,
     engine: str = "mujoco",
-    timestep: float = 0.002,
+    timestep: float | None = None,
     hold: float = HOLD,
     params: Any = None,
 ) -> ReplayResult:
@@ -701,14 +748,15 @@ def replay(
     configs : array-like, shape (N, 13)
         CSV rows ``(φ, x, y, J1..J5, W1..W4, gripper)``, one per 0.01 s.
     engine : str
-        The physics engine, a key of ``ENGINES`` ("mujoco").
-    timestep : float
-        Physics step [s]: 0.01 divided by an integer from 5 to 100.
+        The physics engine, a key of ``ENGINES`` ("mujoco", "bullet", "ode").
+    timestep : float, optional
+        Physics step [s]: 0.01 divided by an integer from the engine's ``min_substeps`` (5; ODE 1)
+        to 100.  None: the engine's ``default_timestep`` (2 ms; ODE 5 ms).
     hold : float
         How long the robot holds still after the last line before the verdict [s].
     params : optional
-        The engine's physical parameters (MuJoCo: ``PhysicsParameters``; defaults and why: the main
-        README.md, "Physical parameters, and why").
+        The engine's physical parameters (MuJoCo: ``PhysicsParameters``, Bullet: ``BulletParameters``,
+        ODE: ``OdeParameters``; each number and its source: docs/engines.md).
 
     Returns
     -------
@@ -719,17 +767,32 @@ def replay(
     CsvError
         If ``configs`` is not N×13 (N >= 2), finite, with gripper values 0 or 1.
     ValueError
-        If ``timestep`` does not divide 0.01 s into 5 to 100 steps, ``hold`` is negative, or the engine
-        is unknown.
+        If ``timestep`` does not divide 0.01 s into the engine's range of steps, ``hold`` is negative,
+        or the engine is unknown.
     MissingSimDependency
-        If the engine's package is not installed.
+        If the engine's package (or library) is not installed.
+    EngineCrashed
+        If an isolated engine (ODE) ended the child process it ran in (``isolate``).
 
     Example Input: ``replay(default_task(), simulate(default_task()).configs)``
     Output: a ``ReplayResult`` with ``success=True`` and ``position_error_m`` below a millimetre
     """
     c = validate_configs(configs)
     hold = check_hold(hold)
-    substeps_per_line(timestep)
+    cls = backend_class(engine)
+    if timestep is None:
+        timestep = float(getattr(cls, "default_timestep", DEFAULT_TIMESTEP))
+    substeps_per_line(timestep, getattr(cls, "min_substeps", MIN_SUBSTEPS))
+    if getattr(cls, "isolated", False):
+        from .isolate import call_in_child
+
+        return call_in_child(_replay, task, c, engine, timestep, hold, params)
+    return _replay(task, c, engine, timestep, hold, params)
+
+
+def _replay(task: Any, c: NDArray[np.float64], engine: str, timestep: float, hold: float,
+            params: Any) -> ReplayResult:
+    """``replay`` on validated arguments, in this process."""
     start = time.perf_counter()
     backend = make_backend(engine, task, timestep=timestep, params=params)
     try:

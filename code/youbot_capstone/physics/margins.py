@@ -40,6 +40,7 @@ import numpy.typing as npt
 
 from ..csv_io import validate_configs
 from ..youbot import end_effector_pose
+from .core import engine_fact
 from .replay import ReplayResult, replay
 
 __all__ = ["DIRECTIONS", "Margins", "ShiftMargin", "grasp_axes", "replay_margins", "scale_friction"]
@@ -129,7 +130,7 @@ def scale_friction(engine: str, params: Any, scale: float) -> tuple[Any, float]:
     """(params with every contact pair's friction × ``scale``, the resulting pad-cube μ) for ``engine``.
 
     MuJoCo takes the larger coefficient of a pair, so scaling every geom's coefficient scales every
-    pair; the Bullet parameters hold pair values and a ``friction_scale``.
+    pair; the Bullet and ODE parameters hold pair values and a ``friction_scale``.
     """
     if engine == "mujoco":
         from .scene import PhysicsParameters
@@ -148,6 +149,12 @@ def scale_friction(engine: str, params: Any, scale: float) -> tuple[Any, float]:
         b = params or BulletParameters()
         scaled_b = dataclasses.replace(b, friction_scale=b.friction_scale * scale)
         return scaled_b, scaled_b.friction_scale * scaled_b.pad_cube_friction
+    if engine == "ode":
+        from .ode_backend import OdeParameters
+
+        o = params or OdeParameters()
+        scaled_o = dataclasses.replace(o, friction_scale=o.friction_scale * scale)
+        return scaled_o, scaled_o.friction_scale * scaled_o.pad_cube_friction
     raise ValueError(f"no friction scaling known for engine {engine!r}")
 
 
@@ -181,7 +188,7 @@ def replay_margins(
     configs: npt.ArrayLike,
     *,
     engine: str = "mujoco",
-    timestep: float = 0.002,
+    timestep: float | None = None,
     params: Any = None,
     directions: Sequence[str] = tuple(DIRECTIONS),
     friction: bool = True,
@@ -201,7 +208,7 @@ def replay_margins(
     configs : array-like, shape (N, 13)
         The CSV rows.
     engine, timestep, params
-        As for ``replay``; every replay uses them.
+        As for ``replay`` (None: the engine's default step); every replay uses them.
     directions : sequence of str
         Which of ``DIRECTIONS`` to search (default all four).
     friction : bool
@@ -237,6 +244,8 @@ def replay_margins(
         raise ValueError(f"friction_range must be 0 < low < high, got {friction_range!r}")
     start = time.perf_counter()
     count = 0
+    if timestep is None:
+        timestep = float(engine_fact(engine, "default_timestep"))
 
     def run(label: str, t: Any, p: Any = params) -> bool:
         nonlocal count
