@@ -110,7 +110,9 @@ class BulletParameters:
     pad_floor_friction: float = 1.0  #: pair μ finger pad - floor (MuJoCo: max(1.0, 0.7))
     friction_scale: float = 1.0  #: multiplies every pair μ
     spinning_friction: float = 0.005  #: [m] pair spinning (torsional) friction, MuJoCo's condim-4 value
-    friction_anchor: bool = True  #: Bullet's friction drift correction on the pads and the cube
+    friction_anchor: bool = True  #: Bullet's friction drift correction on the cube's contacts (pads and floor)
+    #: ... and on the pads' contacts with the floor too (False: a pad sliding on the floor has no anchor)
+    pad_floor_anchor: bool = False
     finger_mass: float = 0.05  #: [kg] each finger
     grip_force: float = 15.0  #: [N] force limit of each finger's motor (MuJoCo: 30 N shared by two pads)
     stroke_time: float = 0.6  #: [s] the finger target crosses the 2.5 cm stroke in this time (as MuJoCo's)
@@ -235,7 +237,7 @@ class BulletBackend:
         for link in (0, 1):
             pb.changeDynamics(
                 self.palm, link, lateralFriction=mu_pad, spinningFriction=spin, rollingFriction=0.0,
-                frictionAnchor=int(p.friction_anchor), jointLowerLimit=FINGER_MIN, jointUpperLimit=FINGER_MAX,
+                frictionAnchor=int(p.pad_floor_anchor), jointLowerLimit=FINGER_MIN, jointUpperLimit=FINGER_MAX,
                 jointLimitForce=1e4, restitution=0.0, physicsClientId=cid,
             )
         pb.changeDynamics(
@@ -245,7 +247,7 @@ class BulletBackend:
         )
         pb.changeDynamics(
             self.floor, -1, lateralFriction=mu_floor, spinningFriction=spin, rollingFriction=0.0,
-            frictionAnchor=int(p.friction_anchor), restitution=0.0, physicsClientId=cid,
+            frictionAnchor=int(p.pad_floor_anchor), restitution=0.0, physicsClientId=cid,
         )
         # Gear: the right finger's speed equals the left's (both positive = opening).
         self.gear = pb.createConstraint(

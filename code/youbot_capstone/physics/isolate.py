@@ -10,6 +10,7 @@ Where ``os.fork`` does not exist (Windows) the call runs in this process.
 
 from __future__ import annotations
 
+import faulthandler
 import os
 import pickle
 import struct
@@ -91,6 +92,8 @@ def call_in_child(fn: Callable[..., T], *args: Any, **kwargs: Any) -> T:
         try:
             os.close(read_end)
             _pipe = write_end
+            if faulthandler.is_enabled():  # an abort here is reported by the parent, not dumped twice
+                faulthandler.disable()
             try:
                 value = fn(*args, **kwargs)
                 kind, payload = _OK, pickle.dumps(value, protocol=pickle.HIGHEST_PROTOCOL)
