@@ -224,11 +224,10 @@ def test_travel_stop_kick_is_avoided_by_the_stops_margin(task):
 @needs_ode
 def test_equal_finger_forces_leave_the_cube_floating(task, configs):
     # Two force-limited fingers with the same limit balance exactly: the cube drifts along y_e.
-    carried = configs[:1500]  # to the middle of the carry
-    equal, _ = in_process(task, carried, follower_force_ratio=1.0)
-    default, _ = in_process(task, carried)
+    equal, _ = in_process(task, configs, follower_force_ratio=1.0)
+    default, _ = in_process(task, configs)
     assert equal.max_slip_m > 0.005 and default.max_slip_m < 0.001
-    assert default.lifted and default.held_at_end
+    assert default.success
 
 
 @needs_ode
