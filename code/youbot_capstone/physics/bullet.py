@@ -273,7 +273,8 @@ class BulletBackend:
                 pass
 
     def __del__(self) -> None:
-        self.close()
+        if hasattr(self, "_closed"):  # not when __init__ refused the task before connecting
+            self.close()
 
     # -- writing ---------------------------------------------------------------------------------
 
