@@ -209,7 +209,8 @@ arm may pass through the chassis).  Required: 13 numbers a line; the gripper clo
 {scene6}
   Reported, not judged: the first line against robot.initial, odometry, speeds, joint limits, {{e}}'s
   stillness during the holds, the carried cube's lowest corner, its height and tilt at the open.
-  The physics replay (youbot-capstone replay) stays the judge of whether the cube arrives.
+  The physics replay (youbot-capstone replay: MuJoCo by default, --engine bullet or ode) stays the judge of
+  whether the cube arrives.
 
 With --json the last line of stdout is one JSON object: "ok", "rules", "problems", "criteria" (each
 criterion's name, verdict pass/fail/reported, figure, limit, unit, message) and every figure.

@@ -28,8 +28,8 @@ __all__ = ["between_fingers_y", "between_fingers_x", "finger_overlap", "grasp_po
            "put_down_yaw", "put_down_pose", "cube_poses_from_csv", "NOTE"]
 
 _S = SCENE6_LIMITS
-NOTE = ("Scene 6 rules: the physics replay (youbot-capstone replay TASK --csv FILE) is the judge of whether "
-        "the cube arrives; this check says where {e} takes and puts it")
+NOTE = ("Scene 6 rules: the physics replay (youbot-capstone replay TASK --csv FILE: MuJoCo, or --engine bullet "
+        "or ode) is the judge of whether the cube arrives; this check says where {e} takes and puts it")
 
 
 def _cube_in_e(f: Facts) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

@@ -42,6 +42,7 @@ __all__ = [
     "Backend",
     "CONTACTS",
     "ENGINES",
+    "ENGINE_LABELS",
     "FINGER_MAX",
     "FINGER_MIN",
     "HOLD",
@@ -94,6 +95,9 @@ ENGINES: dict[str, str] = {
     "bullet": ".bullet:BulletBackend",
     "ode": ".ode_backend:OdeBackend",
 }
+
+#: engine name -> how reports write it ("physics replay (MuJoCo, 2 ms step)")
+ENGINE_LABELS: dict[str, str] = {"mujoco": "MuJoCo", "bullet": "Bullet", "ode": "ODE"}
 
 #: fact name -> its value for a backend class that does not set it (see ``Backend``)
 ENGINE_FACTS: dict[str, Any] = {
@@ -346,6 +350,11 @@ class ReplayResult:
     flight_distance_m: float | None = None  #: horizontal distance from where it left the fingers [m]
     rest_point: list[float] | None = None  #: [x, y] where it came to rest (the end of the replay) [m]
     trace: ReplayTrace | None = field(default=None, repr=False)  #: per-line record (not in the JSON)
+
+    @property
+    def engine_label(self) -> str:
+        """The engine as reports name it ("MuJoCo", "Bullet", "ODE")."""
+        return ENGINE_LABELS.get(self.engine, self.engine)
 
     def to_dict(self) -> dict[str, Any]:
         """The result as JSON-ready values (no trace)."""

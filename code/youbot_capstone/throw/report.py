@@ -59,12 +59,13 @@ def replay_lines(rep: Any | None, missing: str | None = None) -> list[str]:
     """The physics replay's landing of a throw (or why it was not run)."""
     if rep is None:
         return [f"  physics replay: not run ({missing})"] if missing else []
+    engine = rep.engine_label  # which engine judged: "MuJoCo", "Bullet", "ODE"
     if rep.landing_point is None:
-        return [f"  physics replay (MuJoCo, {1000 * rep.timestep_s:g} ms step): FAILURE — " + "; ".join(rep.reasons)]
+        return [f"  physics replay ({engine}, {1000 * rep.timestep_s:g} ms step): FAILURE — " + "; ".join(rep.reasons)]
     x, y = rep.landing_point
     rx, ry = rep.rest_point
     lines = [
-        f"  physics replay (MuJoCo, {1000 * rep.timestep_s:g} ms step): the cube first touches the floor at "
+        f"  physics replay ({engine}, {1000 * rep.timestep_s:g} ms step): the cube first touches the floor at "
         f"({x:.4f}, {y:.4f}), {1000 * rep.landing_error_m:.1f} mm from the target, after "
         f"{rep.flight_distance_m:.3f} m of flight; it comes to rest at ({rx:.4f}, {ry:.4f})",
         "  verdict: " + ("SUCCESS (left the fingers in flight, flew ≥ 0.5 m, landed within 50 mm)" if rep.success
