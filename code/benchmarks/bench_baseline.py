@@ -1,12 +1,13 @@
-"""Issue 7's figures carried over to this machine: the package now against the commit the issue measured.
+"""Absolute targets measured on a reference machine, carried over to this one through a reference commit.
 
-Issue 7 gives its "now" figures as measured on its own machine, on committed main of the time
-(``ce37cb1``): a control step of the default task 47.5 µs, ``sweep 1000`` 77-98 s.  A figure taken
-here cannot be compared with those directly: this machine's speed is not the issue's.  What can be
-measured here is the speed-up over that commit, with both versions side by side in one run, on the
-same machine and load.  The issue's figure divided by that speed-up is this package's figure on the
-issue's machine, as far as the two machines' ratio is the same for both versions (both are plain
-Python over numpy; the old kernel used more numpy, so the ratio is an estimate: see the README).
+The targets (a control step ≤ 15 µs, ``sweep 1000`` ≤ 30 s) are absolute times on a reference
+machine, where commit ``ce37cb1`` took 47.5 µs a control step of the default task and 77-98 s for
+``sweep 1000``.  A figure taken here cannot be compared with those directly: this machine's speed is
+not the reference machine's.  What can be measured here is the speed-up over that commit, with both
+versions side by side in one run, on the same machine and load.  The reference machine's figure
+divided by that speed-up estimates this package's figure there, as far as the two machines' ratio is
+the same for both versions (both are plain Python over numpy; the old kernel used more numpy, so the
+ratio is an estimate: see docs/performance.md).
 
 Measured for each version, alternately (subprocesses with that version's ``code`` on PYTHONPATH):
 
@@ -33,7 +34,7 @@ from pathlib import Path
 
 from bench_sweep import CODE, _run_tree, export_tree
 
-#: the commit issue 7 measured, and its figures there (issue 7's table, "now" column)
+#: the reference commit, and its figures on the reference machine
 ISSUE_REV = "ce37cb1"
 ISSUE_STEP_US = 47.5
 ISSUE_SWEEP_S = (77.0, 98.0)
@@ -60,7 +61,7 @@ def step_us(code: Path, repeat: int) -> float:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--rev", default=ISSUE_REV, help=f"the old version (default {ISSUE_REV}, issue 7's)")
+    parser.add_argument("--rev", default=ISSUE_REV, help=f"the old version (default {ISSUE_REV}, the reference commit)")
     parser.add_argument("--repeat", type=int, default=5, help="simulate runs per version and round (best is kept)")
     parser.add_argument("--rounds", type=int, default=3, help="alternating rounds of the control-step measure")
     parser.add_argument("--tasks", type=int, default=200, help="tasks per sweep (default 200)")
@@ -86,7 +87,7 @@ def main(argv: list[str] | None = None) -> None:
     lo, hi = (t / k_sweep for t in ISSUE_SWEEP_S)
     print(f"this machine, {os.cpu_count()} cores; old = {args.rev}, now = this clone's code")
     print(f"{'measure':34s} {'old':>10s} {'now':>10s} {'speed-up':>9s}   "
-          f"issue's figure at {args.rev} -> now (estimate)")
+          f"reference machine's figure at {args.rev} -> now (estimate)")
     print(f"{'control step, default task (µs)':34s} {s_old:10.1f} {s_now:10.1f} {k_step:8.2f}x"
           f"   {ISSUE_STEP_US} µs -> {ISSUE_STEP_US / k_step:.1f} µs   (target <= {TARGET_STEP_US:g})")
     print(f"{f'sweep {args.tasks}, wall (s)':34s} {w_old:10.1f} {w_now:10.1f} {k_sweep:8.2f}x"
@@ -94,7 +95,7 @@ def main(argv: list[str] | None = None) -> None:
           f"   (target <= {TARGET_SWEEP_S:g})")
     print(f"{f'sweep {args.tasks}, CPU (s)':34s} {c_old:10.1f} {c_now:10.1f} {c_old / c_now:8.2f}x"
           f"   (here: {1e3 * c_now / args.tasks:.1f} ms CPU a task now; 1000 tasks ≈ {w_now * scale:.0f} s wall)")
-    print(f"this machine against the issue's at {args.rev}: {s_old / ISSUE_STEP_US:.2f}x slower on the control step, "
+    print(f"this machine against the reference machine at {args.rev}: {s_old / ISSUE_STEP_US:.2f}x slower on the control step, "
           f"{w_old * scale / ISSUE_SWEEP_S[1]:.2f}-{w_old * scale / ISSUE_SWEEP_S[0]:.2f}x on the sweep")
 
 

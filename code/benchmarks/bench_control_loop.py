@@ -6,19 +6,17 @@ solutions write it, without waste: the reference row -> T_se,d; T_0e from one FK
 gives both X = T_sb T_b0 T_0e and the base Jacobian Ad(T_0e⁻¹ T_b0⁻¹) F6; JacobianBody for the arm;
 FeedbackControl with TransInv / MatrixLog6 / Adjoint; ``numpy.linalg.pinv(J_e, 1e-3)`` (the
 course's tolerance option, one SVD); NextState with numpy odometry; each step's configuration is
-kept.  (It has no joint limits, weights or posture term, which the fast loop does all of.)  An
-earlier version of this reference ran FKinBody twice a step and a second SVD for an absolute
-cut-off (3,378 µs a step here against 2,456 µs): the leaner one makes the ratio smaller, and it is
-close to issue 7's (924 µs on the issue's machine, where this package's loop at ce37cb1 took
-47.5 µs and takes 115 µs here: ``bench_baseline.py``).  Prints µs per step of both side by side
-and the ratio.
+kept.  (It has no joint limits, weights or posture term, which the fast loop does all of.)  A
+loop that evaluates FKinBody twice a step and a second SVD for an absolute cut-off is about 1.4×
+slower still: the lean one is the fair reference.  Prints µs per step of both side by side and the
+ratio.
 
 The two loops run alternately, R times each, and the best of each is reported, so on a shared
 machine both see the same load; by default they are timed by the CPU time of this process
 (``--clock wall`` for wall time), which other users of a shared machine disturb less.  The fast loop
 is ``simulate``'s own kernel (``control_step_floats``) driven over the default task's whole reference,
-checked to end where ``simulate`` ends.  Targets: ≤ 15 µs a step (on the issue's machine, about 2.4×
-faster than the project's: ``bench_baseline.py``) and ≥ 60× the MR loop.
+checked to end where ``simulate`` ends.  Targets: ≤ 15 µs a step (on the reference machine, about 2.4×
+faster than this one: ``bench_baseline.py``) and ≥ 60× the MR loop.
 
     python code/benchmarks/bench_control_loop.py [--steps N] [--repeat R] [--clock cpu|wall]
 """
@@ -138,7 +136,7 @@ def main(argv: list[str] | None = None) -> None:
     fast_us, mr_us = min(fast) * 1e6, min(slow) * 1e6
     print(f"{'loop (' + args.clock + ' time)':28s} {'µs/step':>9s}")
     print(f"{'youbot-capstone simulate':28s} {fast_us:9.1f}   ({n_fast} steps, default task; target <= 15 on the "
-          "issue's machine: bench_baseline.py)")
+          "reference machine: bench_baseline.py)")
     print(f"{'modern_robotics loop':28s} {mr_us:9.1f}   ({steps} steps, one FKinBody and one SVD a step)")
     print(f"speed-up: {mr_us / fast_us:.1f}x   (target >= 60x; best of {args.repeat} alternating runs each)")
 

@@ -6,12 +6,12 @@ Needs the sim extra.  Side by side in one process, best of ``--repeat`` each (th
 absolute times drift, the ratio is what to read):
 
 * ``replay``: the engine-neutral core driving the MuJoCo backend (this package);
-* the reference: the loop the replay had before (issue 7's 0.40 s): per physics step it writes the
+* the reference: a straightforward stepping loop (0.40 s on the reference machine): per physics step it writes the
   prescribed joints through index arrays, computes the finger target in a method, and per line
   reads every body, geom and contact through MjData's attributes.  Both play the same model and
   the same steps, so their traces must be identical (printed).
 
-Target (issue 7): 0.25 s where the reference took 0.40 s, i.e. a ratio <= 0.625.
+Target: 0.25 s where the reference takes 0.40 s, i.e. a ratio <= 0.625.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ from youbot_capstone.simulation import simulate
 from youbot_capstone.task import default_task
 from youbot_capstone.youbot import DT
 
-REFERENCE_S, TARGET_S = 0.40, 0.25  # [s] issue 7: the replay before, and the target
+REFERENCE_S, TARGET_S = 0.40, 0.25  # [s] the reference loop on the reference machine, and the target
 
 
 def reference_replay(task, configs, timestep: float = 0.002, hold: float = 1.0) -> np.ndarray:
@@ -103,7 +103,7 @@ def main(argv: list[str] | None = None) -> None:
     ratio = min(new) / min(ref)
     print(f"replay of {len(configs)} lines at {args.timestep * 1000:g} ms, best of {args.repeat}:")
     print(f"  replay (core + MuJoCo backend): {min(new):.3f} s ({min(new) / len(configs) * 1e6:.0f} µs a line)")
-    print(f"  reference (the loop before):    {min(ref):.3f} s  (issue 7 measured {REFERENCE_S:.2f} s)")
+    print(f"  reference (the loop before):    {min(ref):.3f} s  (reference machine: {REFERENCE_S:.2f} s)")
     print(f"  ratio {ratio:.2f} (target <= {TARGET_S / REFERENCE_S:.3f}: {TARGET_S:.2f} s where the reference took "
           f"{REFERENCE_S:.2f} s) -> {ratio * REFERENCE_S:.3f} s at the reference's {REFERENCE_S:.2f} s")
     print(f"  identical trace (cube position, opening, every line): {'yes' if same else 'NO'}; "

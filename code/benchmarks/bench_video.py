@@ -9,7 +9,7 @@ Needs the sim extra.  Prints, best of ``--repeat`` each, run side by side in thi
   default: the floor in one sample a pixel, 4× multisampling in rectangles around the rest), the
   same film antialiased the way it was before (one 4× multisampled pass, trilinear floor texture:
   ``FrameRenderer(regions=False, nearest_mipmap=False)``), and without multisampling; beside the
-  target (issue 7: <= 8 s on 2 cores) and the figures the issue started from (15.8 s; 31.6 CPU-s).
+  target (<= 8 s on 2 cores) and the one-pass renderer's figures on the reference machine (15.8 s; 31.6 CPU-s).
   On a shared machine the wall time says little: the CPU-seconds are the proxy — the pipeline
   overlaps, so on a quiet 2-core machine the wall time is about half of them (<= 16 CPU-s for <= 8 s);
 * ``--stages N``: CPU per frame of each stage, in this process, for N frames spread over the film
@@ -37,7 +37,7 @@ from youbot_capstone.physics.video import X264_OPTIONS, render_video
 from youbot_capstone.simulation import simulate
 from youbot_capstone.task import default_task
 
-REFERENCE_S, REFERENCE_CPU_S, TARGET_S = 15.8, 31.6, 8.0  # issue 7 before; CPU-s before; target
+REFERENCE_S, REFERENCE_CPU_S, TARGET_S = 15.8, 31.6, 8.0  # one-pass render on the reference machine: s, CPU-s; target
 CORES = 2
 
 
@@ -176,7 +176,7 @@ def main(argv: list[str] | None = None) -> None:
             print(f"  {label:22s}: wall {wall:5.1f} s, {cpu:5.1f} CPU-s -> ~{cpu / CORES:4.1f} s on a quiet "
                   f"{CORES}-core machine; {path.stat().st_size / 1e6:.2f} MB; load {os.getloadavg()[0]:.1f}")
         print(f"  (whole video: target <= {TARGET_S:.0f} s, i.e. <= {TARGET_S * CORES:.0f} CPU-s; "
-              f"the issue's figures: {REFERENCE_S} s, {REFERENCE_CPU_S} CPU-s)")
+              f"the reference machine's one-pass figures: {REFERENCE_S} s, {REFERENCE_CPU_S} CPU-s)")
         if args.one_process:
             one = Path(tmp) / "one.mp4"
             wall, cpu = _whole(task, configs, one, 1, jobs=1)

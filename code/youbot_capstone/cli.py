@@ -1,4 +1,6 @@
-"""The ``youbot-capstone`` command: run, check, replay, sweep.
+"""The ``youbot-capstone`` command: run, check, replay, drive, reference, grade, sweep.
+
+Every option of every command: docs/cli.md.
 
 ``main(argv) -> int`` is the entry point.  Errors a user can cause print one line on stderr,
 ``error: <field>: <problem>``, and exit with status 2; nothing in the output folder changes.
@@ -300,8 +302,8 @@ def _grade_arguments(parser: argparse.ArgumentParser) -> None:
 
 SWEEP_HELP = """\
 Run N random tasks from the envelope the program must handle (cube start and goal 0.4-2.5 m from the
-robot, any yaw; the robot at any heading within 0.3 m of the origin with an arm start in the issue's
-box) and check each CSV; with --physics also replay each in MuJoCo.  With --throw each task throws
+robot, any yaw; the robot at any heading within 0.3 m of the origin, the arm in J1, J5 ∈ [-0.5, 0.5],
+J2 ∈ [-0.4, 0.4], J3, J4 ∈ [-1.2, -0.3]) and check each CSV; with --physics also replay each in MuJoCo.  With --throw each task throws
 the cube at a random target within 2.5 m of its start instead of placing it (replayed, also at a
 1 ms step).  Prints a progress bar, the success rate, the worst figures, and the task file of every
 failure (written to DIR/failures).
@@ -479,7 +481,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="The Modern Robotics capstone, mobile manipulation with the KUKA youBot: plan, "
         "simulate and control, write CoppeliaSim Scene 6 CSVs, and check them.",
         epilog="Each command has its own --help.  TASK is a task.toml or a folder holding one; "
-        "see README.md for every task-file key.",
+        "see docs/task-file.md for every task-file key.",
     )
     parser.add_argument("--version", action="version", version=f"youbot-capstone {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)

@@ -40,7 +40,7 @@ OVERSHOOT_VISIBLE = 0.05  # overshoot: at least 5 % past zero
 OSCILLATION_CROSSINGS = 2  # overshoot: past zero and back again (else WARN)
 BEST_PARTWAY = 0.5  # best: converged within the first half of the time before the first grasp
 MAX_REPLAY_LINES = 30_000  # a longer CSV (5 min) is not replayed: an untrusted input must not take hours
-MARGIN_WARN = 0.005  # [m] issue 14: WARN when the smallest physics margin is below 5 mm
+MARGIN_WARN = 0.005  # [m] the robustness probe: WARN when the smallest physics margin is below 5 mm
 MARGIN_TOLERANCE = 0.001  # [m] resolution of the margin's bisection when it is below MARGIN_WARN
 
 THRESHOLDS = {
@@ -436,7 +436,7 @@ def readme_item(kind: str | None, ff: FolderFiles, facts: CsvFacts | None) -> It
 
 
 def _margin_probe(task: Any, configs: NDArray[np.float64], nominal: Any) -> tuple[str, str, dict[str, Any]]:
-    """(verdict, text, figures) of issue 14's check: does the cube still arrive with its start 5 mm off?
+    """(verdict, text, figures) of the robustness probe: does the cube still arrive with its start 5 mm off?
 
     ``physics.margins.replay_margins`` with the search limited to ``MARGIN_WARN``: one replay per
     direction (approach ±, closing ±) when the margin is at least that, a short bisection (1 mm) when not.
