@@ -142,3 +142,21 @@ def test_docstring_examples_run(name):
             runner.run(test, out=report.write)
     result = runner.summarize(verbose=False)
     assert result.failed == 0, f"{name}: {result.failed} of {result.attempted} examples failed\n{report.getvalue()}"
+
+
+def _toml_blocks() -> list[tuple[str, int, str]]:
+    blocks = []
+    for path in [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]:
+        text = path.read_text(encoding="utf-8")
+        for m in re.finditer(r"^```toml\n(.*?)^```", text, re.MULTILINE | re.DOTALL):
+            blocks.append((str(path.relative_to(ROOT)), text.count("\n", 0, m.start()) + 1, m.group(1)))
+    return blocks
+
+
+@pytest.mark.parametrize("where, line, block", _toml_blocks(), ids=[f"{w}:{n}" for w, n, _ in _toml_blocks()])
+def test_task_files_shown_in_the_docs_are_valid(where, line, block):
+    import tomllib
+
+    from youbot_capstone.task import parse_task
+
+    parse_task(tomllib.loads(block), source=f"{where}:{line}")
