@@ -103,7 +103,7 @@ def main(argv: list[str] | None = None) -> None:
     ratio = min(new) / min(ref)
     print(f"replay of {len(configs)} lines at {args.timestep * 1000:g} ms, best of {args.repeat}:")
     print(f"  replay (core + MuJoCo backend): {min(new):.3f} s ({min(new) / len(configs) * 1e6:.0f} µs a line)")
-    print(f"  reference (the loop before):    {min(ref):.3f} s  (reference machine: {REFERENCE_S:.2f} s)")
+    print(f"  reference (a plain loop):       {min(ref):.3f} s  (reference machine: {REFERENCE_S:.2f} s)")
     print(f"  ratio {ratio:.2f} (target <= {TARGET_S / REFERENCE_S:.3f}: {TARGET_S:.2f} s where the reference took "
           f"{REFERENCE_S:.2f} s) -> {ratio * REFERENCE_S:.3f} s at the reference's {REFERENCE_S:.2f} s")
     print(f"  identical trace (cube position, opening, every line): {'yes' if same else 'NO'}; "

@@ -10,14 +10,14 @@ at the copy's root), so the committed folder is never touched.  Target: run ≤ 
 
 ``run`` draws its plot in a second process that imports matplotlib while the first simulates
 (``youbot_capstone.plot_process``; the CPU times include that process).  A third row gives the
-same run drawing the plot in its own process, as before, for the difference.
+same run drawing the plot in its own process, for the difference.
 
 Both run with a bytecode cache, as an installed package does (pip compiles every module when it
 installs; matplotlib's are compiled in the venv): the children get a fresh ``PYTHONPYCACHEPREFIX``
 and one untimed run each fills it.  Without it (``PYTHONDONTWRITEBYTECODE=1`` in the environment,
 as on the shared machine, and the package run from its source tree) every run compiled the
 package's ~30 modules from source, ~80 ms that no user pays; ``--no-bytecode-cache`` measures that
-way, as the figures before this one were.
+way.
 
     python code/benchmarks/bench_run.py [--repeat R] [--no-bytecode-cache]
 """

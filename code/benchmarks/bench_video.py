@@ -7,7 +7,7 @@ Needs the sim extra.  Prints, best of ``--repeat`` each, run side by side in thi
 * the whole video (``render_video``, 2 render processes and ffmpeg), wall time and CPU-seconds
   (this process plus its children: the render workers and ffmpeg): antialiased by regions (the
   default: the floor in one sample a pixel, 4× multisampling in rectangles around the rest), the
-  same film antialiased the way it was before (one 4× multisampled pass, trilinear floor texture:
+  same film antialiased in one pass (one 4× multisampled pass, trilinear floor texture:
   ``FrameRenderer(regions=False, nearest_mipmap=False)``), and without multisampling; beside the
   target (<= 8 s on 2 cores) and the one-pass renderer's figures on the reference machine (15.8 s; 31.6 CPU-s).
   On a shared machine the wall time says little: the CPU-seconds are the proxy — the pipeline
@@ -60,7 +60,7 @@ def _whole(task, configs, path: Path, repeat: int, **kwargs) -> tuple[float, flo
 
 RENDERERS = {  # label: FrameRenderer keywords (render_video's through video._RENDER_OPTIONS)
     "by regions (default)": {},
-    "one 4× pass (before)": {"regions": False, "nearest_mipmap": False},
+    "one 4× pass": {"regions": False, "nearest_mipmap": False},
     "no multisampling": {"antialias": False},
 }
 
@@ -140,7 +140,7 @@ def _stages(task, configs, n: int, repeat: int = 3) -> None:
     encode = after.ru_utime + after.ru_stime - kids.ru_utime - kids.ru_stime
     # Frames far apart share less than a film's consecutive ones: an upper bound of the film's cost.
     print(f"  encoding (ffmpeg {' '.join(X264_OPTIONS[:4])}): {encode * 1e3 / len(picked):.2f} ms a frame")
-    reference = np.frombuffer(b"".join(frames["one 4× pass (before)"]), np.uint8).astype(np.int16)
+    reference = np.frombuffer(b"".join(frames["one 4× pass"]), np.uint8).astype(np.int16)
     for label in RENDERERS:
         diff = np.abs(np.frombuffer(b"".join(frames[label]), np.uint8).astype(np.int16) - reference)
         mse = float(np.mean(diff.astype(float) ** 2))
