@@ -41,7 +41,8 @@ DIARY = {
     "developers": r"\bdevelopers?\b",
     "a session": r"\b(this|previous|earlier|last|that) session\b|\bsession before\b|\bsessions?'s?\b.{0,20}\bwork\b",
     "an earlier round": r"\bbefore last\b|\bearlier rounds?\b|\bprevious rounds?\b|\bfirst landing\b",
-    "a before/after story": r"\bwhat did it\b|\bbefore this (change|session|work)\b|\bat the start of the (previous|last|session|day|round)\b",
+    "a before/after story": r"\bwhat did it\b|\bbefore this (change|session|work)\b"
+                            r"|\bat the start of the (previous|last|session|day|round)\b",
     "tried and not kept": r"\b(tried|measured) and (not kept|removed|dropped)\b|\btried first and failed\b",
 }
 DIARY_RE = {name: re.compile(pattern, re.IGNORECASE) for name, pattern in DIARY.items()}
@@ -136,7 +137,7 @@ def test_docstring_examples_run(name):
     runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
     report = io.StringIO()
     with np.printoptions(legacy=False):
-        for test in finder.find(module, name, globs={"np": np}):
+        for test in finder.find(module, name, extraglobs={"np": np}):
             if test.docstring and test.filename and Path(test.filename).resolve() == THIS_FILE:
                 continue
             runner.run(test, out=report.write)

@@ -95,7 +95,8 @@ def main(argv: list[str] | None = None) -> None:
           f"   (target <= {TARGET_SWEEP_S:g})")
     print(f"{f'sweep {args.tasks}, CPU (s)':34s} {c_old:10.1f} {c_now:10.1f} {c_old / c_now:8.2f}x"
           f"   (here: {1e3 * c_now / args.tasks:.1f} ms CPU a task now; 1000 tasks ≈ {w_now * scale:.0f} s wall)")
-    print(f"this machine against the reference machine at {args.rev}: {s_old / ISSUE_STEP_US:.2f}x slower on the control step, "
+    print(f"this machine against the reference machine at {args.rev}: {s_old / ISSUE_STEP_US:.2f}x slower on the "
+          "control step, "
           f"{w_old * scale / ISSUE_SWEEP_S[1]:.2f}-{w_old * scale / ISSUE_SWEEP_S[0]:.2f}x on the sweep")
 
 

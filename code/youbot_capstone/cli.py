@@ -303,10 +303,10 @@ def _grade_arguments(parser: argparse.ArgumentParser) -> None:
 SWEEP_HELP = """\
 Run N random tasks from the envelope the program must handle (cube start and goal 0.4-2.5 m from the
 robot, any yaw; the robot at any heading within 0.3 m of the origin, the arm in J1, J5 ∈ [-0.5, 0.5],
-J2 ∈ [-0.4, 0.4], J3, J4 ∈ [-1.2, -0.3]) and check each CSV; with --physics also replay each in MuJoCo.  With --throw each task throws
-the cube at a random target within 2.5 m of its start instead of placing it (replayed, also at a
-1 ms step).  Prints a progress bar, the success rate, the worst figures, and the task file of every
-failure (written to DIR/failures).
+J2 ∈ [-0.4, 0.4], J3, J4 ∈ [-1.2, -0.3]) and check each CSV; with --physics also replay each in
+MuJoCo.  With --throw each task throws the cube at a random target within 2.5 m of its start instead
+of placing it (replayed, also at a 1 ms step).  Prints a progress bar, the success rate, the worst
+figures, and the task file of every failure (written to DIR/failures).
 
 Each task is a pure function of (seed, index): task i of a seed is the same whatever N, --jobs or the
 machine.  --scheduler ADDRESS runs the tasks on a Dask distributed cluster instead of local processes

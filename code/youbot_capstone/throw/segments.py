@@ -8,7 +8,7 @@ loop's null-space pull ``g (target − q)`` is exactly the planned speeds plus `
 error.  On the plan the one control kernel then reproduces the planned step to rounding (the
 throw's configurations are consistent with next_state by construction), and off it the errors decay
 at ``g``.  With the chord twist log(X_i⁻¹X_i+1)/Δt instead, the near-straight arm of the swing turned
-the chord's second-order difference into 7-50 mm of chassis drift and saturated speeds (measured).
+the chord's second-order difference into chassis drift: 7 mm at s = 0.6, 5 cm and saturated speeds at s = 1.
 """
 
 from __future__ import annotations

@@ -265,8 +265,22 @@ def _fit() -> tuple[NDArray[np.float64], NDArray[np.float64]]:
 def landing_in_swing_frame(speed: float) -> NDArray[np.float64]:
     """Landing point (x ahead, y left) [m] in the swing frame for speed ``s``: cubic fits of ``CALIBRATION``.
 
-    Example Input: ``landing_in_swing_frame(1.0)``
-    Output: about ``[1.43, 0.008]`` (the table's last row)
+    Parameters
+    ----------
+    speed : float
+        The swing's speed parameter s, in ``SPEED_RANGE``.
+
+    Returns
+    -------
+    NDArray[np.float64], shape (2,)
+        The landing point's (x ahead, y left) in the swing frame [m].
+
+    Examples
+    --------
+    The fastest swing lands about 1.46 m ahead (the calibration table's last row: 1.4571, 0.0087):
+
+    >>> landing_in_swing_frame(1.0).round(3)
+    array([1.457, 0.008])
     """
     cx, cy = _fit()
     return np.array([np.polyval(cx, speed), np.polyval(cy, speed)])
@@ -412,7 +426,7 @@ def planned_rates(
     with the speeds as the null-space motion, the control loop's step then reproduces the planned
     step exactly (next_state is Euler in the joints and wheels, exact odometry in the chassis); the
     chord twist log(X_i⁻¹X_i+1)/Δt differs from it at second order, which the near-straight arm of
-    the swing amplifies into 4-23 cm of chassis/arm drift (measured before this feedforward was chosen).
+    the swing amplifies into chassis drift: 7 mm at s = 0.6, 5 cm and saturated speeds at s = 1.
     """
     C = np.asarray(configs, dtype=float)
     d = np.diff(C[:, :12], axis=0) / DT
