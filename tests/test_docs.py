@@ -161,3 +161,14 @@ def test_task_files_shown_in_the_docs_are_valid(where, line, block):
     from youbot_capstone.task import parse_task
 
     parse_task(tomllib.loads(block), source=f"{where}:{line}")
+
+
+@pytest.mark.parametrize("path", [p for p in [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+                                  if ">>> " in p.read_text(encoding="utf-8")], ids=lambda p: p.name)
+def test_examples_in_the_docs_run(path):
+    text = re.sub(r"^```.*$", "", path.read_text(encoding="utf-8"), flags=re.MULTILINE)  # a fence ends an example
+    test = doctest.DocTestParser().get_doctest(text, {"np": np}, path.name, str(path), 0)
+    runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    report = io.StringIO()
+    runner.run(test, out=report.write)
+    assert runner.failures == 0, report.getvalue()
