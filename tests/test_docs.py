@@ -131,7 +131,8 @@ def _import_or_skip(name: str):
 
 
 @pytest.mark.parametrize("name", _module_names())
-def test_docstring_examples_run(name):
+def test_docstring_examples_run(name, monkeypatch):
+    monkeypatch.chdir(ROOT)  # examples name files as from the repository root: "results/best"
     module = _import_or_skip(name)
     finder = doctest.DocTestFinder(exclude_empty=True)
     runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)

@@ -69,8 +69,16 @@ def read_csv(path: str | Path) -> NDArray[np.float64]:
     CSVError
         With a one-line message naming the file, the line and the problem.
 
-    Example Input: ``read_csv("results/best/youbot.csv")``
-    Output: an array of shape (N, 13), one row per line of the file
+    Examples
+    --------
+    From the repository root:
+
+    >>> read_csv("results/best/youbot.csv").shape
+    (2100, 13)
+    >>> read_csv("results/best/Xerr.csv")
+    Traceback (most recent call last):
+    ...
+    youbot_capstone.csv_io.CSVError: results/best/Xerr.csv line 1: expected 13 comma-separated values, got 6
     """
     p = Path(path)
     shown = safe_text(str(p), limit=MAX_ECHO)
@@ -141,7 +149,26 @@ def _line_problem(cells: list[str], where: str, *, first: bool) -> NoReturn:
 
 
 def csv_text(configs: npt.ArrayLike) -> str:
-    """The Scene 6 CSV: 13 comma-separated values per line, 8 decimals, gripper as 0/1."""
+    """The Scene 6 CSV text: 13 comma-separated values per line, 8 decimals, the gripper as 0 or 1.
+
+    Parameters
+    ----------
+    configs : array-like, shape (N, 13)
+        The rows ``(φ, x, y, J1..J5, W1..W4, gripper)``.
+
+    Returns
+    -------
+    str
+        N lines, each ending in a newline; a value that rounds to zero is written without a sign.
+
+    Examples
+    --------
+    >>> line = csv_text([[0.5, -0.2, 0.1, 0, -0.3, -0.6, -1.3, 0.2, 0, 0, 0, -1e-12, 1]])
+    >>> line[:44]
+    '0.50000000,-0.20000000,0.10000000,0.00000000'
+    >>> line.split(",")[-2:]                    # -1e-12 is written as 0, the gripper as an integer
+    ['0.00000000', '1\\n']
+    """
     C = np.asarray(configs, dtype=float).reshape(-1, 13)
     # np.savetxt(fmt=["%.8f"] * 12 + ["%d"], delimiter=",")'s text, formatted in one % (faster)
     text = (("%.8f," * 12 + "%d\n") * len(C)) % tuple(C.ravel().tolist())
@@ -151,7 +178,17 @@ def csv_text(configs: npt.ArrayLike) -> str:
 
 
 def validate_configs(configs: npt.ArrayLike) -> NDArray[np.float64]:
-    """``configs`` as a float array of shape (N >= 2, 13), finite, gripper 0 or 1 (else ``CSVError``)."""
+    """``configs`` as a float array of shape (N >= 2, 13), finite, gripper 0 or 1 (else ``CSVError``).
+
+    Examples
+    --------
+    >>> validate_configs(np.zeros((3, 13))).shape
+    (3, 13)
+    >>> validate_configs(np.full((3, 13), 0.5))
+    Traceback (most recent call last):
+    ...
+    youbot_capstone.csv_io.CSVError: configs: row 1: the gripper state must be 0 or 1, got 0.5
+    """
     c = np.asarray(configs, dtype=float)
     if c.ndim != 2 or c.shape[1] != 13:
         raise CSVError(f"configs: need an N×13 array of CSV rows, got shape {c.shape}")

@@ -180,10 +180,27 @@ def _stack(rows: list, width: int) -> NDArray[np.float64]:
 
 
 def simulate(task: Task) -> Result:
-    """Plan the reference for ``task`` and track it with the feedback controller.
+    """Plan the reference for ``task`` and track it with the feedback controller: the whole program.
 
-    Example Input: ``simulate(load_task("results/best"))``
-    Output: a ``Result`` whose ``configs`` is the CSV (about 2,000 × 13) and ``xerr`` the error log.
+    Parameters
+    ----------
+    task : Task
+        A validated task (``load_task``, ``parse_task`` or ``default_task``).
+
+    Returns
+    -------
+    Result
+        ``configs`` (N, 13): the Scene 6 CSV rows, one per 0.01 s; ``xerr`` (N, 6): X_err at each
+        row; ``reference`` (100·k·T, 13): the reference rows the loop tracked; ``plan``: the segments.
+
+    Examples
+    --------
+    >>> from youbot_capstone.task import default_task
+    >>> result = simulate(default_task())
+    >>> result.configs.shape, result.xerr.shape
+    ((2100, 13), (2100, 6))
+    >>> bool(np.abs(result.xerr[-1]).max() < 1e-4)        # on the reference at the end
+    True
     """
     plan = plan_task(task)
     k = task.k

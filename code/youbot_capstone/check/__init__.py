@@ -79,11 +79,34 @@ NOTES = {"scene6": [s6.NOTE]}
 
 
 def check_csv(task: Task, configs: npt.ArrayLike, rules: str = "project") -> Verdict:
-    """Check a CSV (N × 13 array) against a task with the rule set ``rules`` ("project" or "scene6").
+    """Check a CSV against a task by the rule set ``rules``: the kinematic verdict, no physics.
 
-    Example Input: ``check_csv(task, simulate(task).configs)`` for any task in the envelope
-    Output: ``Verdict(ok=True, ...)`` with figures such as ``grasp_horizontal_mm``; with
-    ``rules="scene6"`` also ``finger_overlap_mm``, ``put_pose``, ...
+    Parameters
+    ----------
+    task : Task
+        The task the CSV was written for (its cube poses, start, limits, obstacles, throw target).
+    configs : array-like, shape (N, 13)
+        The CSV rows ``(φ, x, y, J1..J5, W1..W4, gripper)``, one per 0.01 s.
+    rules : {"project", "scene6"}
+        This project's planning rules (a throw task's are "throw"), or only what Scene 6 judges.
+
+    Returns
+    -------
+    Verdict
+        ``ok``, ``problems`` (one sentence each), ``results`` (one per criterion) and ``figures``
+        (such as ``grasp_horizontal_mm``; with ``rules="scene6"`` also ``finger_overlap_mm``).
+
+    Examples
+    --------
+    >>> from youbot_capstone.simulation import simulate
+    >>> from youbot_capstone.task import default_task
+    >>> task = default_task()
+    >>> configs = simulate(task).configs
+    >>> check_csv(task, configs).ok, check_csv(task, configs, rules="scene6").ok
+    (True, True)
+    >>> shifted = configs.copy(); shifted[:, 1] += 0.05          # the chassis 5 cm off all along
+    >>> check_csv(task, shifted).problems
+    ['the first line is 5.00e-02 from robot.initial (> 1e-06)', 'grasp 50.0 mm from the cube horizontally (> 10 mm)']
     """
     if rules not in RULES:
         raise ValueError(f"rules: must be one of {', '.join(RULES)}, got {rules!r}")

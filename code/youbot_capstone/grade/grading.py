@@ -212,12 +212,35 @@ def grade(path: str | Path, *, physics: bool = True, tse_initial: npt.ArrayLike 
           margins: bool = True) -> Report:
     """Grade ``path``: a submission folder or .zip, or one results folder.
 
-    ``physics`` replays each CSV; ``margins`` then also probes each success for a 5 mm robustness margin.
+    Parameters
+    ----------
+    path : str or Path
+        A submission (a folder or a .zip with a README, ``code/`` and ``results/``) or one results folder.
+    physics : bool
+        Replay each CSV in the physics stand-in (needs the sim extra; else the item is SKIP).
+    tse_initial : array-like, shape (4, 4), optional
+        The reference's T_se,initial the initial error is measured from (default: the page's).
+    margins : bool
+        With ``physics``, also probe each success for a 5 mm robustness margin (4 more replays a CSV).
 
-    Raises GradeError (one line) when ``path`` is not a submission, or a zip is refused.
+    Returns
+    -------
+    Report
+        ``verdict`` ("PASS", "WARN" or "FAIL"), the submission's ``items``, and ``folders``, each
+        with its graded ``items``.
 
-    Example Input: ``grade("submission.zip", physics=False)``
-    Output: ``Report(verdict="PASS", folders=[best, overshoot, newTask], ...)``
+    Raises
+    ------
+    GradeError
+        One line, when ``path`` is not a submission or a zip is refused.
+
+    Examples
+    --------
+    From the repository root:
+
+    >>> report = grade("results/best", physics=False)
+    >>> report.verdict, [folder.name for folder in report.folders]
+    ('PASS', ['best'])
     """
     start = time.perf_counter()
     p = Path(path)

@@ -707,8 +707,8 @@ def replay(
     hold : float
         How long the robot holds still after the last line before the verdict [s].
     params : optional
-        The engine's physical parameters (MuJoCo: ``PhysicsParameters``; defaults and why: the main
-        README.md, "Physical parameters, and why").
+        The engine's physical parameters (MuJoCo: ``PhysicsParameters``; defaults and why:
+        docs/physics.md).
 
     Returns
     -------
@@ -724,8 +724,14 @@ def replay(
     MissingSimDependency
         If the engine's package is not installed.
 
-    Example Input: ``replay(default_task(), simulate(default_task()).configs)``
-    Output: a ``ReplayResult`` with ``success=True`` and ``position_error_m`` below a millimetre
+    Examples
+    --------
+    >>> from youbot_capstone.simulation import simulate
+    >>> from youbot_capstone.task import default_task
+    >>> task = default_task()
+    >>> result = replay(task, simulate(task).configs)
+    >>> result.success, result.engine, bool(result.position_error_m < 0.001)
+    (True, 'mujoco', True)
     """
     c = validate_configs(configs)
     hold = check_hold(hold)
