@@ -21,8 +21,8 @@ weighted metric of the pseudoinverse), scaled by β so that ∇μ · (q̇ + β z
 So the term both cancels what the tracking motion q̇ does to μ and climbs back.  A plain gradient
 push g ∇μ is weak here: far from the singularity the null space holds only ~9 % of a θ3 push
 (bending the elbow moves the wrist, which only the chassis can undo), and near it the tracking
-motion straightens the arm at the joint speed limit (measured: README "Active singularity
-avoidance").  Above μ₀ the term is exactly zero, so runs that never come near the singularity are
+motion straightens the arm at the joint speed limit (measured: docs/how-it-works.md, "Active
+singularity avoidance").  Above μ₀ the term is exactly zero, so runs that never come near the singularity are
 unchanged bit for bit.
 """
 

@@ -2,7 +2,7 @@
 
 Every key is optional.  Every error a user can make raises ``TaskError`` whose message starts with
 the dotted name of the field (``controller.Kp: must be >= 0``); the CLI prints it as one line and
-exits 2.  See README.md "Task files" for the full key list; ``TASK_KEYS`` below is the authority.
+exits 2.  See docs/task-file.md for the full key list; ``TASK_KEYS`` below is the authority.
 
 This module checks each key on its own (type, length, range); whether the task as a whole can be
 done — and at what cost — is ``feasibility.check_feasible``, which ``parse_task`` calls last.

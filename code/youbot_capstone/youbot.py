@@ -98,7 +98,7 @@ class JointLimits(NamedTuple):
     upper: NDArray[np.float64]
 
 
-#: Default arm joint limits (README "Joint limits and self-collision").  J3, J4 <= -0.2 keep the arm
+#: Default arm joint limits (docs/how-it-works.md, "Joint limits and self-collision").  J3, J4 <= -0.2 keep the arm
 #: clear of the straight-arm singularity (the course's suggestion).  Each other bound lies inside the
 #: interval in which that joint alone, the arm otherwise at the centre of the course's start box,
 #: cannot bring the capsule model of ``collision.py`` into contact with the chassis or itself

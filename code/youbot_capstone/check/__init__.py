@@ -4,7 +4,7 @@
 and returns a ``Verdict``: the list of their ``Result`` (name, figure, limit, unit, pass / fail /
 reported, a message written from the limit), ``ok``, ``problems`` and every named ``figures``.
 
-* ``"project"`` — this project's planning rules (README "What makes a CSV right"): the first line is
+* ``"project"`` — this project's planning rules (docs/how-it-works.md, "What makes a CSV right"): the first line is
   ``robot.initial``, chassis motion is the wheels' odometry, speeds and joint limits within the
   task's, no self-collision (capsule model), the gripper closes with {e} at the planned grasp pose,
   holds still for 63 lines, carries the cube above the floor, opens with the cube at the goal, upright,

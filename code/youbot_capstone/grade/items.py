@@ -1,7 +1,7 @@
 """The items of one results folder, each PASS / WARN / FAIL (or SKIP) with its figures and reason.
 
-Every rule and threshold is a constant here and in ``xerr.py`` / ``readme.py``, and README.md
-("grade") states them; a reason names the limit it was judged by.
+Every rule and threshold is a constant here and in ``xerr.py`` / ``readme.py``, and docs/grading.md
+states them; a reason names the limit it was judged by.
 """
 
 from __future__ import annotations

@@ -94,7 +94,7 @@ class MissingSimDependency(ImportError):
 
 @dataclass(frozen=True)
 class PhysicsParameters:
-    """Every physical number of the scene; the main README.md ("Physical parameters, and why") explains each.
+    """Every physical number of the scene; docs/physics.md ("MuJoCo's parameters, and why") explains each.
 
     Masses in kg, lengths in m, forces in N, times in s.  Friction coefficients are MuJoCo's: a
     contact uses the larger coefficient of its two geoms (CoppeliaSim multiplies them instead).

@@ -5,8 +5,8 @@ A throw task's rule set (``check.RULES["throw"]``) is the project's with the rel
 ``release_in_flight``: at the open the carried cube is off the floor and moving, and the cube, rigid
 at {e} and let go with {e}'s velocity, would come down within ``THROW_LIMITS["predicted_landing"]``
 of the target.  That kinematic prediction ignores the gripper's opening time and the cube's
-offset and spin in the fingers: in the replay it is 10-32 mm off the first touch-down (README,
-"Throw"), the calibrated planner's prediction 0-3 mm.
+offset and spin in the fingers: in the replay it is 10-32 mm off the first touch-down (docs/throw.md),
+the calibrated planner's prediction 0-3 mm.
 """
 
 from __future__ import annotations

@@ -97,7 +97,7 @@ DRIVE_SPEED = 0.75
 #: at the swing's start: x ahead, y left) [m], against s: measured in the MuJoCo replay (2 ms step,
 #: default physics) of the default task's pick followed by a throw straight ahead (the chassis does not
 #: drive), by ``python code/benchmarks/calibrate_throw.py``, which prints these rows.  Rows (s, x, y).
-#: ``landing_in_swing_frame`` fits a cubic in s to each column (residuals ≤ 2 mm: README, "Throw").
+#: ``landing_in_swing_frame`` fits a cubic in s to each column (residuals ≤ 2 mm: docs/throw.md).
 CALIBRATION: tuple[tuple[float, float, float], ...] = (
     (0.55, 0.7148, 0.0061),
     (0.60, 0.8004, 0.0069),
