@@ -173,3 +173,39 @@ def test_examples_in_the_docs_run(path):
     report = io.StringIO()
     runner.run(test, out=report.write)
     assert runner.failures == 0, report.getvalue()
+
+
+#: Pages other branches of the project write; until they exist a link to them is reported, not failed.
+PAGES_WRITTEN_ELSEWHERE = {"docs/engines.md", "docs/grading.md"}
+
+
+def _slug(heading: str) -> str:
+    """GitHub's anchor of a markdown heading: lower case, punctuation dropped, spaces as hyphens."""
+    text = re.sub(r"[`*]", "", heading.strip().lower())
+    return re.sub(r"[^\w\- ]", "", text).replace(" ", "-")
+
+
+def _anchors(path: Path) -> set[str]:
+    text = re.sub(r"^```.*?^```", "", path.read_text(encoding="utf-8"), flags=re.MULTILINE | re.DOTALL)
+    return {_slug(m.group(1)) for m in re.finditer(r"^#+ (.+)$", text, re.MULTILINE)}
+
+
+@pytest.mark.parametrize("path", [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")),
+                                  CODE / "benchmarks" / "README.md"], ids=lambda p: str(p.relative_to(ROOT)))
+def test_links_in_the_docs_lead_somewhere(path):
+    text = re.sub(r"^```.*?^```", "", path.read_text(encoding="utf-8"), flags=re.MULTILINE | re.DOTALL)
+    broken, elsewhere = [], []
+    for target in re.findall(r"\]\(([^)\s]+)\)", text):
+        if re.match(r"[a-z]+:", target):
+            continue
+        file, _, anchor = target.partition("#")
+        dest = (path.parent / file).resolve() if file else path
+        shown = f"{path.relative_to(ROOT)}: {target}"
+        if not dest.exists():
+            rel = dest.relative_to(ROOT).as_posix() if dest.is_relative_to(ROOT) else str(dest)
+            (elsewhere if rel in PAGES_WRITTEN_ELSEWHERE else broken).append(shown)
+        elif anchor and dest.suffix == ".md" and anchor not in _anchors(dest):
+            broken.append(f"{shown} (no such heading)")
+    assert not broken, "\n".join(broken)
+    if elsewhere:
+        pytest.skip("not yet written: " + ", ".join(elsewhere))
