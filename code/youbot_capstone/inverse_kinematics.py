@@ -97,10 +97,17 @@ def configuration_for_pose(
         If no configuration reaches the pose (out of reach, out of the arm's plane for the given
         chassis, or only outside the joint limits).
 
-    Example Input: ``configuration_for_pose([[0, 0, 1, 0], [0, 1, 0, 0], [-1, 0, 0, 0.5], [0, 0, 0, 1]])``
-    (the course's T_se,initial)
-    Output: a configuration with φ = 0, J1 = J5 = 0 and J2 + J3 + J4 = -π/2 whose
-    ``end_effector_pose`` is that matrix to 1e-12.
+    Examples
+    --------
+    The course's T_se,initial: φ = 0, J1 = J5 = 0 and J2 + J3 + J4 = -π/2:
+
+    >>> from youbot_capstone.youbot import end_effector_pose
+    >>> T = [[0, 0, 1, 0], [0, 1, 0, 0], [-1, 0, 0, 0.5], [0, 0, 0, 1]]
+    >>> q = configuration_for_pose(T)
+    >>> q[:8].round(4) + 0.0
+    array([ 0.    , -0.4287,  0.    ,  0.    ,  0.4175, -1.0043, -0.984 ,  0.    ])
+    >>> bool(np.abs(end_effector_pose(q) - T).max() < 1e-12)
+    True
     """
     T = np.asarray(T_se, dtype=float)
     if T.shape != (4, 4) or not np.all(np.isfinite(T)):

@@ -48,8 +48,12 @@ _BETA_SERIES_ANGLE = 1e-3
 def skew(w: npt.ArrayLike) -> NDArray[np.float64]:
     """The 3×3 skew-symmetric matrix [w] with [w] x = w × x.
 
-    Example Input: ``skew([1, 2, 3])``
-    Output: ``[[0, -3, 2], [3, 0, -1], [-2, 1, 0]]``
+    Examples
+    --------
+    >>> skew([1, 2, 3])
+    array([[ 0., -3.,  2.],
+           [ 3.,  0., -1.],
+           [-2.,  1.,  0.]])
     """
     x, y, z = np.asarray(w, dtype=float)
     return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
@@ -64,8 +68,14 @@ def rot_z(angle: float) -> NDArray[np.float64]:
 def so3_exp(omega_theta: npt.ArrayLike) -> NDArray[np.float64]:
     """Rodrigues' formula: the rotation exp([ω̂θ]) for the exponential coordinates ``ω̂θ``.
 
-    Example Input: ``so3_exp([0, 0, np.pi / 2])``
-    Output: ``[[0, -1, 0], [1, 0, 0], [0, 0, 1]]``
+    Examples
+    --------
+    A quarter turn about z:
+
+    >>> so3_exp([0, 0, np.pi / 2]).round(12) + 0.0
+    array([[ 0., -1.,  0.],
+           [ 1.,  0.,  0.],
+           [ 0.,  0.,  1.]])
     """
     w = np.asarray(omega_theta, dtype=float)
     theta2 = float(w @ w)
@@ -101,8 +111,12 @@ def so3_log(R: npt.ArrayLike) -> NDArray[np.float64]:
 
     At exactly θ = π both ``±ω̂π`` are logarithms; the one returned has its largest component positive.
 
-    Example Input: ``so3_log([[0, 0, 1], [1, 0, 0], [0, 1, 0]])``
-    Output: ``[1.20919958, 1.20919958, 1.20919958]``
+    Examples
+    --------
+    A third of a turn about (1, 1, 1)/√3:
+
+    >>> so3_log([[0, 0, 1], [1, 0, 0], [0, 1, 0]])
+    array([1.20919958, 1.20919958, 1.20919958])
     """
     (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = np.asarray(R, dtype=float)[:3, :3].tolist()
     # the rotation part of se3_log's kernel (ω does not depend on the translation)
@@ -182,8 +196,11 @@ def se3_log(T: npt.ArrayLike) -> NDArray[np.float64]:
     Exact for rotations at and near π (the Ω² coefficient of G⁻¹ is 1/π² there; G⁻¹ is singular
     only at θ = 2π, which a logarithm never returns).
 
-    Example Input: ``se3_log([[1, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 3], [0, 0, 0, 1]])``
-    Output: ``[1.57079633, 0, 0, 0, 2.35619449, 2.35619449]``
+    Examples
+    --------
+    >>> se3_log([[1, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 3], [0, 0, 0, 1]])
+    array([1.57079633, 0.        , 0.        , 0.        , 2.35619449,
+           2.35619449])
     """
     return np.array(_se3_log_floats(*np.asarray(T, dtype=float)[:3].ravel().tolist()))
 
@@ -239,8 +256,13 @@ def relative_twists(T: npt.ArrayLike, dt: float) -> NDArray[np.float64]:
 def se3_exp(V: npt.ArrayLike) -> NDArray[np.float64]:
     """The transform exp([V]) of a twist ``V = (ω, v)`` (unnormalised: time already folded in).
 
-    Example Input: ``se3_exp([np.pi / 2, 0, 0, 0, 2.35619449, 2.35619449])``
-    Output: ``[[1, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 3], [0, 0, 0, 1]]``
+    Examples
+    --------
+    >>> se3_exp([np.pi / 2, 0, 0, 0, 2.35619449, 2.35619449]).round(6) + 0.0
+    array([[ 1.,  0.,  0.,  0.],
+           [ 0.,  0., -1.,  0.],
+           [ 0.,  1.,  0.,  3.],
+           [ 0.,  0.,  0.,  1.]])
     """
     V = np.asarray(V, dtype=float)
     w, v = V[:3], V[3:]

@@ -53,8 +53,12 @@ MIN_SHARE = 0.02
 def elbow_manipulability(theta3: float | npt.ArrayLike) -> float | NDArray[np.float64]:
     """μ = L2·L3·|sin θ3| [m²] of one θ3 (a float) or many (an array).
 
-    Example Input: ``elbow_manipulability(-math.pi / 2)``
-    Output: ``0.020925`` (L2·L3: the largest); ``elbow_manipulability(0.0)`` is 0 (straight elbow).
+    Examples
+    --------
+    A right-angled elbow gives the largest, L2·L3; a straight one 0:
+
+    >>> round(elbow_manipulability(-math.pi / 2), 6), elbow_manipulability(0.0)
+    (0.020925, 0.0)
     """
     if isinstance(theta3, (int, float)):
         return ELBOW_AREA * abs(math.sin(theta3))

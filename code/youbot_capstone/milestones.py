@@ -37,8 +37,10 @@ SAMPLE_ARM_SPEEDS = (0.2, -0.2, -0.3, -0.4, 0.5)
 def sample_controls(name: str) -> NDArray[np.float64]:
     """The 9 controls ``(u1..u4, θ̇1..θ̇5)`` of a sample: ``forward``, ``sideways`` or ``spin``.
 
-    Example Input: ``sample_controls("spin")``
-    Output: ``[-10, 10, 10, -10, 0.2, -0.2, -0.3, -0.4, 0.5]``
+    Examples
+    --------
+    >>> sample_controls("spin")
+    array([-10. ,  10. ,  10. , -10. ,   0.2,  -0.2,  -0.3,  -0.4,   0.5])
     """
     if name not in SAMPLE_WHEEL_CONTROLS:
         raise ValueError(f"unknown sample {name!r} (known: {', '.join(SAMPLE_WHEEL_CONTROLS)})")
@@ -69,8 +71,11 @@ def drive(
     ndarray, shape (steps + 1, 13)
         The rows of the Scene 6 CSV, gripper 0 (open) throughout.
 
-    Example Input: ``drive(np.zeros(12), sample_controls("forward"))``
-    Output: 101 rows; the last row's chassis is ``(0, 0.475, 0)``.
+    Examples
+    --------
+    >>> rows = drive(np.zeros(12), sample_controls("forward"))
+    >>> rows.shape, rows[-1, :3].round(4) + 0.0
+    ((101, 13), array([0.   , 0.475, 0.   ]))
     """
     config = np.asarray(start, dtype=float).ravel()[:12]
     steps = int(round(seconds / DT))

@@ -326,8 +326,13 @@ def task_path(path: str | Path) -> Path:
 def load_task(path: str | Path) -> Task:
     """Read and validate a task file (a ``task.toml`` or a folder holding one).
 
-    Example Input: ``load_task("results/best")``
-    Output: a ``Task`` with the folder's cube poses, robot start and gains.
+    Examples
+    --------
+    From the repository root:
+
+    >>> task = load_task("results/best")
+    >>> task.source, task.cube_initial, float(task.Kp[0, 0])
+    ('results/best/task.toml', array([1., 0., 0.]), 1.5)
     """
     if str(path) == "":
         raise TaskError("task", "the task path is empty")

@@ -115,8 +115,13 @@ DEFAULT_JOINT_LIMITS = JointLimits(
 def chassis_pose(q: npt.ArrayLike) -> NDArray[np.float64]:
     """T_sb(q) for the chassis configuration q = (φ, x, y).
 
-    Example Input: ``chassis_pose([np.pi / 2, 1.0, 2.0])``
-    Output: ``[[0, -1, 0, 1], [1, 0, 0, 2], [0, 0, 1, 0.0963], [0, 0, 0, 1]]``
+    Examples
+    --------
+    >>> chassis_pose([np.pi / 2, 1.0, 2.0]).round(4) + 0.0
+    array([[ 0.    , -1.    ,  0.    ,  1.    ],
+           [ 1.    ,  0.    ,  0.    ,  2.    ],
+           [ 0.    ,  0.    ,  1.    ,  0.0963],
+           [ 0.    ,  0.    ,  0.    ,  1.    ]])
     """
     phi, x, y = np.asarray(q, dtype=float)[:3].tolist()
     c, s = math.cos(phi), math.sin(phi)
@@ -223,8 +228,24 @@ def _config_list(config: npt.ArrayLike) -> list[float]:
 def end_effector_pose(config: npt.ArrayLike) -> NDArray[np.float64]:
     """T_se of a configuration ``(φ, x, y, J1..J5, ...)`` (extra entries are ignored).
 
-    Example Input: ``end_effector_pose([0, 0, 0, 0, 0, 0.2, -1.6, 0, 0, 0, 0, 0])``
-    Output: ``[[0.170, 0, 0.985, 0.387], [0, 1, 0, 0], [-0.985, 0, 0.170, 0.570], [0, 0, 0, 1]]``
+    Parameters
+    ----------
+    config : array-like, shape (≥ 8,)
+        ``(φ, x, y, J1..J5, ...)`` [rad, m, m, rad × 5].
+
+    Returns
+    -------
+    NDArray[np.float64], shape (4, 4)
+
+    Examples
+    --------
+    The configuration of the course's Milestone 3 test, and the page's X:
+
+    >>> end_effector_pose([0, 0, 0, 0, 0, 0.2, -1.6, 0, 0, 0, 0, 0]).round(3) + 0.0
+    array([[ 0.17 ,  0.   ,  0.985,  0.387],
+           [ 0.   ,  1.   ,  0.   ,  0.   ],
+           [-0.985,  0.   ,  0.17 ,  0.57 ],
+           [ 0.   ,  0.   ,  0.   ,  1.   ]])
     """
     T = pose_floats(_config_list(config))
     return np.array([*T, (0.0, 0.0, 0.0, 1.0)])
@@ -238,16 +259,22 @@ def pose_and_jacobian(config: npt.ArrayLike) -> tuple[NDArray[np.float64], NDArr
     equals ``Ad(T_0e⁻¹ T_b0⁻¹) F6`` (tests compare both on random configurations).  It is
     ``arm_frame_jacobian`` rotated from A into {e}.
 
-    Example Input: ``pose_and_jacobian([0, 0, 0, 0, 0, 0.2, -1.6, 0, 0, 0, 0, 0])[1][:, :4]``
-    (the wheel columns at the course's Milestone 3 configuration)
-    Output::
+    Examples
+    --------
+    The wheel columns at the course's Milestone 3 configuration: ω rows, the chassis yaw
+    ∓r/(4(l+w)) about z_s seen from {e}; v rows, the forward drive r/4 = 0.011875 m/s along x_s,
+    mostly along z_e here:
 
-        [[ 0.0304, -0.0304, -0.0304,  0.0304],    ω: the chassis yaw ∓r/(4(l+w)) about z_s,
-         [ 0.    ,  0.    ,  0.    ,  0.    ],       seen from {e}
-         [-0.0052,  0.0052,  0.0052, -0.0052],
-         [ 0.0020,  0.0020,  0.0020,  0.0020],    v: forward drive r/4 = 0.011875 m/s along x_s,
-         [-0.0238,  0.0238,  0.0001, -0.0001],       mostly along z_e here
-         [ 0.0117,  0.0117,  0.0117,  0.0117]]
+    >>> T, J = pose_and_jacobian([0, 0, 0, 0, 0, 0.2, -1.6, 0, 0, 0, 0, 0])
+    >>> J.shape
+    (6, 9)
+    >>> J[:, :4].round(4) + 0.0
+    array([[ 0.0304, -0.0304, -0.0304,  0.0304],
+           [ 0.    ,  0.    ,  0.    ,  0.    ],
+           [-0.0052,  0.0052,  0.0052, -0.0052],
+           [ 0.002 ,  0.002 ,  0.002 ,  0.002 ],
+           [-0.0238,  0.0238,  0.0001, -0.0001],
+           [ 0.0117,  0.0117,  0.0117,  0.0117]])
     """
     T, arm = kinematics_floats(_config_list(config))
     R_Ae = np.array([arm[0:3], (arm[3], arm[4], 0.0), arm[5:8]])  # rows: A's axes in {e}, so a vector
@@ -322,8 +349,12 @@ def joints_outside_limits(
     The course's ``testJointLimits``: the control loop applies the same test to the configuration
     one step ahead and zeroes the Jacobian columns of the joints it finds moving outward.
 
-    Example Input: ``joints_outside_limits([0, 0, 0.1, -1.0, 0])``
-    Output: ``[2]``  (J3 = 0.1 > -0.2)
+    Examples
+    --------
+    J3 = 0.1 is above its upper limit, -0.2 (indices count from J1 = 0):
+
+    >>> joints_outside_limits([0, 0, 0.1, -1.0, 0])
+    [2]
     """
     if limits is None:
         return []

@@ -44,8 +44,12 @@ AIRBORNE_HEIGHT = 0.01  # [m] "left the fingers in the air": lowest corner ≥ 1
 def lowest_corner(pos: npt.ArrayLike, rot: npt.ArrayLike) -> float:
     """Height [m] of a cube's lowest corner: centre height minus the half edges projected on z.
 
-    Example Input: ``lowest_corner([0, 0, 0.025], np.eye(3))``
-    Output: ``0.0``
+    Examples
+    --------
+    A 5 cm cube resting upright on the floor:
+
+    >>> lowest_corner([0, 0, 0.025], np.eye(3))
+    0.0
     """
     R = np.asarray(rot, dtype=float)
     return float(np.asarray(pos, dtype=float)[2] - (CUBE_SIZE / 2.0) * np.abs(R[2]).sum())
