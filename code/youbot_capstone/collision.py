@@ -214,8 +214,14 @@ def lowest_clearance(theta: npt.ArrayLike) -> float:
     the two anchors' — is not above the smallest value found: every element left out is provably
     larger.  A first pass bounds whole intervals (by the range of θ over each), a second each line.
 
-    Example Input: ``lowest_clearance(simulate(task).configs[:, 3:8])``
-    Output: ``0.0275...`` (metres; negative when some line collides)
+    Examples
+    --------
+    The default task's arm keeps 27.5 mm from the chassis and itself (negative when a line collides):
+
+    >>> from youbot_capstone.simulation import simulate
+    >>> from youbot_capstone.task import default_task
+    >>> round(lowest_clearance(simulate(default_task()).configs[:, 3:8]), 4)
+    0.0275
     """
     th = np.atleast_2d(np.asarray(theta, dtype=float))
     n, m = len(th), _ANCHOR_STRIDE

@@ -15,8 +15,12 @@ Each carries the exit status the CLI returns (2 for bad input) and a one-line me
 * ``folder_problem`` says, before any work, why outputs cannot go into a folder (missing, not a
   folder, no permission, immutable or append-only, a name too long).
 
-Example Input: ``safe_text("a\\nb $x$")``
-Output: ``'a\\\\nb $x$'`` (and ``safe_text("$x$", plot=True)`` gives ``'\\\\$x\\\\$'``)
+Examples
+--------
+>>> safe_text("a\\nb $x$")
+'a\\\\nb $x$'
+>>> safe_text("$x$", plot=True)
+'\\\\$x\\\\$'
 """
 
 from __future__ import annotations

@@ -134,8 +134,10 @@ def parse_obstacles(raw: Any) -> tuple[Obstacle, ...]:
     optional ``yaw``, a box) or ``radius`` (a cylinder).  Errors name the field:
     ``obstacles[1].size[0]: must be > 0 m, got -0.1``.
 
-    Example Input: ``parse_obstacles([{"center": [1, 0.6], "radius": 0.15, "height": 0.4}])``
-    Output: ``(Obstacle(kind='cylinder', center=(1.0, 0.6), height=0.4, radius=0.15),)``
+    Examples
+    --------
+    >>> parse_obstacles([{"center": [1, 0.6], "radius": 0.15, "height": 0.4}])
+    (Obstacle(kind='cylinder', center=(1.0, 0.6), height=0.4, size=(0.0, 0.0), yaw=0.0, radius=0.15),)
     """
     if raw is None:
         return ()
@@ -379,9 +381,13 @@ def robot_obstacle_distances(
         ``PART_NAMES`` -> (N,) (``inf`` where a part is absent or there are no obstacles).  The arm
         parts are conservative by their sampling error.
 
-    Example Input: ``robot_obstacle_distances([Obstacle("cylinder", (1.0, 0.0), 0.4, radius=0.1)],
-    [[0, 0, 0, 0, 0, -0.5, -1.5, 0]])["chassis"]``
-    Output: ``[0.6]`` (the chassis front at x = 0.3, the cylinder's side at x = 0.9)
+    Examples
+    --------
+    The chassis front at x = 0.3, the cylinder's side at x = 0.9:
+
+    >>> cylinder = Obstacle("cylinder", (1.0, 0.0), 0.4, radius=0.1)
+    >>> robot_obstacle_distances([cylinder], [[0, 0, 0, 0, 0, -0.5, -1.5, 0]])["chassis"]
+    array([0.6])
     """
     C = np.atleast_2d(np.asarray(configs, dtype=float))
     n = len(C)

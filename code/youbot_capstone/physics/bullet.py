@@ -89,8 +89,10 @@ def pair_coefficients(pad_cube: float, cube_floor: float, pad_floor: float) -> t
     cube-floor 0.7 (the larger of each pair) and pad-floor 1.0.  Solving pad·cube, cube·floor,
     pad·floor for the three bodies reproduces every pair exactly.
 
-    Example Input: ``pair_coefficients(1.0, 0.7, 1.0)``
-    Output: ``(1.1952, 0.8367, 0.8367)`` (rounded)
+    Examples
+    --------
+    >>> [round(mu, 4) for mu in pair_coefficients(1.0, 0.7, 1.0)]       # pad, cube, floor
+    [1.1952, 0.8367, 0.8367]
     """
     cube = math.sqrt(pad_cube * cube_floor / pad_floor)
     return pad_cube / cube, cube, cube_floor / cube

@@ -369,8 +369,10 @@ class ReplayResult:
 def yaw_error(theta: float, goal: float) -> float:
     """|θ - goal| modulo the cube's 90° symmetry, in [0, π/4] [rad].
 
-    Example Input: ``yaw_error(math.pi / 2 + 0.1, 0.0)``
-    Output: ``0.1``
+    Examples
+    --------
+    >>> round(yaw_error(math.pi / 2 + 0.1, 0.0), 12)         # a quarter turn more is the same cube
+    0.1
     """
     return wrap_quarter_turn(theta - goal)
 

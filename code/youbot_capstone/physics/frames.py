@@ -61,8 +61,10 @@ def merge_rects(rects: NDArray[np.int64], merge_area: int = MERGE_AREA) -> list[
     rectangle grows by at most ``merge_area`` pixels [px²] beyond the two (their overlap counted once)
     by taking it in, until no two groups would; every input pixel stays covered.
 
-    Example Input: ``merge_rects(np.array([[0, 0, 10, 10], [5, 5, 20, 20], [300, 300, 310, 310]]))``
-    Output: ``[(0, 0, 20, 20), (300, 300, 310, 310)]``
+    Examples
+    --------
+    >>> merge_rects(np.array([[0, 0, 10, 10], [5, 5, 20, 20], [300, 300, 310, 310]]))
+    [(0, 0, 20, 20), (300, 300, 310, 310)]
     """
     groups = [tuple(int(v) for v in r) for r in np.asarray(rects).reshape(-1, 4)]
     merged = True

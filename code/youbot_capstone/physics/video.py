@@ -62,8 +62,12 @@ def import_imageio() -> Any:
 def frame_lines(n_lines: int, fps: float) -> list[int]:
     """The CSV line shown in each frame: frame k shows time k/fps, for every k/fps inside the CSV.
 
-    Example Input: ``frame_lines(50, 25)``
-    Output: ``[0, 4, 8, ..., 48]`` (13 frames)
+    Examples
+    --------
+    Half a second of CSV at 25 fps, 13 frames:
+
+    >>> frame_lines(50, 25)
+    [0, 4, 8, 12, 16, 20, 24, 28, 32, 36, 40, 44, 48]
     """
     n_frames = math.ceil(n_lines * DT * fps - 1e-9)
     return [min(n_lines - 1, int(math.floor(k / (fps * DT) + 1e-9))) for k in range(n_frames)]

@@ -142,8 +142,12 @@ class ThrowPlan:
 def swing_profile(t: float) -> float:
     """Speed factor in [0, 1] at time ``t`` [s] after the swing starts (0 before and after).
 
-    Example Input: ``swing_profile(RAMP_UP / 2)``
-    Output: ``0.5`` (sin²(π/4))
+    Examples
+    --------
+    Halfway up the ramp, sin²(π/4):
+
+    >>> round(swing_profile(RAMP_UP / 2), 12)
+    0.5
     """
     if t <= 0.0:
         return 0.0
@@ -178,8 +182,12 @@ def chassis_step(q: npt.ArrayLike, q_next: npt.ArrayLike) -> list[float]:
     ``next_state`` moves the chassis by the exact arc of the constant body twist ``F Δθ``; this
     inverts that arc, so ``odometry(q, chassis_step(q, q_next)) == q_next`` to rounding.
 
-    Example Input: ``chassis_step([0, 0, 0], [0, 0.0475, 0])``
-    Output: ``[1, 1, 1, 1]`` (all wheels one radian forward: r = 0.0475 m)
+    Examples
+    --------
+    All wheels one radian forward (r = 0.0475 m):
+
+    >>> np.round(chassis_step([0, 0, 0], [0, 0.0475, 0]), 12)
+    array([1., 1., 1., 1.])
     """
     phi, x, y = (float(v) for v in np.asarray(q, dtype=float)[:3])
     phi1, x1, y1 = (float(v) for v in np.asarray(q_next, dtype=float)[:3])
@@ -450,8 +458,12 @@ def ballistic_landing(p: npt.ArrayLike, v: npt.ArrayLike, height: float = CUBE_S
 
     ``z(t) = p_z + v_z t - g t²/2`` reaches ``height`` at the later root; returns (x, y) there.
 
-    Example Input: ``ballistic_landing([0, 0, 0.515], [1, 0, 0])``
-    Output: ``[0.3161, 0]`` (a 0.49 m fall takes 0.316 s)
+    Examples
+    --------
+    A 0.49 m fall takes 0.316 s:
+
+    >>> ballistic_landing([0, 0, 0.515], [1, 0, 0]).round(4) + 0.0
+    array([0.3161, 0.    ])
     """
     p = np.asarray(p, dtype=float)
     v = np.asarray(v, dtype=float)
