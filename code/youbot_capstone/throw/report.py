@@ -42,7 +42,7 @@ def throw_lines(result: Any) -> list[str]:
     posture = ", ".join(f"{v:g}" for v in WINDUP_POSTURE[1:4])
     return [
         f"Throw at the target ({target[0]:.3f}, {target[1]:.3f}) m, planned in configuration space "
-        "(README.md, \"Throw\"):",
+        "(docs/throw.md):",
         f"  wind-up {P.windup_lines * DT:.2f} s: the chassis turns {turn:+.1f}° and drives {drive:.2f} m to "
         f"(φ, x, y) = ({P.swing_start[0]:.3f}, {P.swing_start[1]:.3f}, {P.swing_start[2]:.3f}), the arm leans back "
         f"to J2, J3, J4 = {posture}; then {HOLD:g} s still",
