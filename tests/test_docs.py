@@ -130,12 +130,33 @@ def _import_or_skip(name: str):
         raise
 
 
+class _Runner(doctest.DocTestRunner):
+    """A doctest runner that tells the examples stopped by a missing optional extra from real failures.
+
+    A docstring whose example raises an ImportError (``MissingSimDependency`` and the like) counts as
+    missing an extra: its later examples fail for that reason alone.
+    """
+
+    def run(self, test, *args, **kwargs):  # type: ignore[override]
+        before = self.failures
+        result = super().run(test, *args, **kwargs)
+        if self.failures > before:
+            self.failed_tests.add(test.name)
+        return result
+
+    def report_unexpected_exception(self, out, test, example, exc_info):  # type: ignore[override]
+        if issubclass(exc_info[0], ImportError):
+            self.missing[test.name] = str(exc_info[1])
+        super().report_unexpected_exception(out, test, example, exc_info)
+
+
 @pytest.mark.parametrize("name", _module_names())
 def test_docstring_examples_run(name, monkeypatch):
     monkeypatch.chdir(ROOT)  # examples name files as from the repository root: "results/best"
     module = _import_or_skip(name)
     finder = doctest.DocTestFinder(exclude_empty=True)
-    runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    runner = _Runner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    runner.missing, runner.failed_tests = {}, set()
     report = io.StringIO()
     with np.printoptions(legacy=False):
         for test in finder.find(module, name, extraglobs={"np": np}):
@@ -143,6 +164,8 @@ def test_docstring_examples_run(name, monkeypatch):
                 continue
             runner.run(test, out=report.write)
     result = runner.summarize(verbose=False)
+    if result.failed and runner.failed_tests <= set(runner.missing):
+        pytest.skip("an optional extra is missing: " + "; ".join(f"{k}: {v}" for k, v in runner.missing.items()))
     assert result.failed == 0, f"{name}: {result.failed} of {result.attempted} examples failed\n{report.getvalue()}"
 
 
