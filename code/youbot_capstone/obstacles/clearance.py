@@ -61,9 +61,16 @@ def obstacle_clearance(
 ) -> ObstacleClearance:
     """The smallest robot-obstacle distance of a CSV (N × 13), its line and part.
 
-    Example Input: ``obstacle_clearance(task.obstacles, simulate(task).configs, task.cube_initial)``
-    for ``results/obstacles``
-    Output: ``ObstacleClearance(distance=0.05..., line=..., part=...)``, at least the clearance
+    Examples
+    --------
+    ``results/obstacles`` keeps 75.5 mm (its clearance: 50 mm), nearest at the chassis on line 774:
+
+    >>> from youbot_capstone.csv_io import read_csv
+    >>> from youbot_capstone.task import load_task
+    >>> task = load_task("results/obstacles")
+    >>> c = obstacle_clearance(task.obstacles, read_csv("results/obstacles/youbot.csv"), task.cube_initial)
+    >>> round(c.distance, 4), c.line, c.part
+    (0.0755, 774, 'chassis')
     """
     C = np.atleast_2d(np.asarray(configs, dtype=float))
     if not obstacles:
