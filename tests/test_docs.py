@@ -232,3 +232,12 @@ def test_links_in_the_docs_lead_somewhere(path):
     assert not broken, "\n".join(broken)
     if elsewhere:
         pytest.skip("not yet written: " + ", ".join(elsewhere))
+
+
+def test_the_readme_is_a_guide_one_screenful_long_with_every_page_one_link_away():
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    assert len(text.splitlines()) <= 250
+    assert "## Contents" in text
+    linked = set(re.findall(r"\]\((docs/[^)#\s]+\.md)", text))
+    pages = {p.relative_to(ROOT).as_posix() for p in (ROOT / "docs").glob("*.md")}
+    assert pages <= linked, f"docs pages the README does not link: {sorted(pages - linked)}"
