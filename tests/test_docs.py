@@ -189,12 +189,16 @@ def test_task_files_shown_in_the_docs_are_valid(where, line, block):
 
 @pytest.mark.parametrize("path", [p for p in [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
                                   if ">>> " in p.read_text(encoding="utf-8")], ids=lambda p: p.name)
-def test_examples_in_the_docs_run(path):
+def test_examples_in_the_docs_run(path, monkeypatch):
+    monkeypatch.chdir(ROOT)
     text = re.sub(r"^```.*$", "", path.read_text(encoding="utf-8"), flags=re.MULTILINE)  # a fence ends an example
     test = doctest.DocTestParser().get_doctest(text, {"np": np}, path.name, str(path), 0)
-    runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    runner = _Runner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    runner.missing, runner.failed_tests = {}, set()
     report = io.StringIO()
     runner.run(test, out=report.write)
+    if runner.failures and runner.failed_tests <= set(runner.missing):
+        pytest.skip("an optional extra is missing: " + "; ".join(runner.missing.values()))
     assert runner.failures == 0, report.getvalue()
 
 
