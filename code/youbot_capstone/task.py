@@ -2,7 +2,7 @@
 
 Every key is optional.  Every error a user can make raises ``TaskError`` whose message starts with
 the dotted name of the field (``controller.Kp: must be >= 0``); the CLI prints it as one line and
-exits 2.  See README.md "Task files" for the full key list; ``TASK_KEYS`` below is the authority.
+exits 2.  See docs/task-file.md for the full key list; ``TASK_KEYS`` below is the authority.
 
 This module checks each key on its own (type, length, range); whether the task as a whole can be
 done — and at what cost — is ``feasibility.check_feasible``, which ``parse_task`` calls last.
@@ -332,8 +332,13 @@ def task_path(path: str | Path) -> Path:
 def load_task(path: str | Path) -> Task:
     """Read and validate a task file (a ``task.toml`` or a folder holding one).
 
-    Example Input: ``load_task("results/best")``
-    Output: a ``Task`` with the folder's cube poses, robot start and gains.
+    Examples
+    --------
+    From the repository root:
+
+    >>> task = load_task("results/best")
+    >>> task.source, task.cube_initial, float(task.Kp[0, 0])
+    ('results/best/task.toml', array([1., 0., 0.]), 1.5)
     """
     if str(path) == "":
         raise TaskError("task", "the task path is empty")

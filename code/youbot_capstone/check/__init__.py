@@ -4,7 +4,7 @@
 and returns a ``Verdict``: the list of their ``CriterionResult`` (name, figure, limit, unit, pass / fail /
 reported, a message written from the limit), ``ok``, ``problems`` and every named ``figures``.
 
-* ``"project"`` — this project's planning rules (README "What makes a CSV right"): the first line is
+* ``"project"`` — this project's planning rules (docs/how-it-works.md, "What makes a CSV right"): the first line is
   ``robot.initial``, chassis motion is the wheels' odometry, speeds and joint limits within the
   task's, no self-collision (capsule model), the gripper closes with {e} at the planned grasp pose,
   holds still for 63 lines, carries the cube above the floor, opens with the cube at the goal, upright,
@@ -83,11 +83,34 @@ NOTES = {"scene6": [s6.NOTE]}
 
 
 def check_csv(task: Task, configs: npt.ArrayLike, rules: str = "project") -> Verdict:
-    """Check a CSV (N × 13 array) against a task with the rule set ``rules`` ("project" or "scene6").
+    """Check a CSV against a task by the rule set ``rules``: the kinematic verdict, no physics.
 
-    Example Input: ``check_csv(task, simulate(task).configs)`` for any task in the envelope
-    Output: ``Verdict(ok=True, ...)`` with figures such as ``grasp_horizontal_mm``; with
-    ``rules="scene6"`` also ``finger_overlap_mm``, ``put_pose``, ...
+    Parameters
+    ----------
+    task : Task
+        The task the CSV was written for (its cube poses, start, limits, obstacles, throw target).
+    configs : array-like, shape (N, 13)
+        The CSV rows ``(φ, x, y, J1..J5, W1..W4, gripper)``, one per 0.01 s.
+    rules : {"project", "scene6"}
+        This project's planning rules (a throw task's are "throw"), or only what Scene 6 judges.
+
+    Returns
+    -------
+    Verdict
+        ``ok``, ``problems`` (one sentence each), ``results`` (one per criterion) and ``figures``
+        (such as ``grasp_horizontal_mm``; with ``rules="scene6"`` also ``finger_overlap_mm``).
+
+    Examples
+    --------
+    >>> from youbot_capstone.simulation import simulate
+    >>> from youbot_capstone.task import default_task
+    >>> task = default_task()
+    >>> configs = simulate(task).configs
+    >>> check_csv(task, configs).ok, check_csv(task, configs, rules="scene6").ok
+    (True, True)
+    >>> shifted = configs.copy(); shifted[:, 1] += 0.05          # the chassis 5 cm off all along
+    >>> check_csv(task, shifted).problems
+    ['the first line is 5.00e-02 from robot.initial (> 1e-06)', 'grasp 50.0 mm from the cube horizontally (> 10 mm)']
     """
     if rules not in RULES:
         raise ValueError(f"rules: must be one of {', '.join(RULES)}, got {rules!r}")

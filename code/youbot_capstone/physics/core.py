@@ -423,8 +423,10 @@ class ReplayResult:
 def yaw_error(theta: float, goal: float) -> float:
     """|θ - goal| modulo the cube's 90° symmetry, in [0, π/4] [rad].
 
-    Example Input: ``yaw_error(math.pi / 2 + 0.1, 0.0)``
-    Output: ``0.1``
+    Examples
+    --------
+    >>> round(yaw_error(math.pi / 2 + 0.1, 0.0), 12)         # a quarter turn more is the same cube
+    0.1
     """
     return wrap_quarter_turn(theta - goal)
 
@@ -782,8 +784,14 @@ def replay(
     EngineCrashed
         If an isolated engine (ODE) ended the child process it ran in (``isolate``).
 
-    Example Input: ``replay(default_task(), simulate(default_task()).configs)``
-    Output: a ``ReplayResult`` with ``success=True`` and ``position_error_m`` below a millimetre
+    Examples
+    --------
+    >>> from youbot_capstone.simulation import simulate
+    >>> from youbot_capstone.task import default_task
+    >>> task = default_task()
+    >>> result = replay(task, simulate(task).configs)
+    >>> result.success, result.engine, bool(result.position_error_m < 0.001)
+    (True, 'mujoco', True)
     """
     c = validate_configs(configs)
     hold = check_hold(hold)

@@ -97,7 +97,7 @@ DRIVE_SPEED = 0.75
 #: at the swing's start: x ahead, y left) [m], against s: measured in the MuJoCo replay (2 ms step,
 #: default physics) of the default task's pick followed by a throw straight ahead (the chassis does not
 #: drive), by ``python code/benchmarks/calibrate_throw.py``, which prints these rows.  Rows (s, x, y).
-#: ``landing_in_swing_frame`` fits a cubic in s to each column (residuals ≤ 2 mm: README, "Throw").
+#: ``landing_in_swing_frame`` fits a cubic in s to each column (residuals ≤ 2 mm: docs/throw.md).
 CALIBRATION: tuple[tuple[float, float, float], ...] = (
     (0.55, 0.7148, 0.0061),
     (0.60, 0.8004, 0.0069),
@@ -142,8 +142,12 @@ class ThrowPlan:
 def swing_profile(t: float) -> float:
     """Speed factor in [0, 1] at time ``t`` [s] after the swing starts (0 before and after).
 
-    Example Input: ``swing_profile(RAMP_UP / 2)``
-    Output: ``0.5`` (sin²(π/4))
+    Examples
+    --------
+    Halfway up the ramp, sin²(π/4):
+
+    >>> round(swing_profile(RAMP_UP / 2), 12)
+    0.5
     """
     if t <= 0.0:
         return 0.0
@@ -177,8 +181,12 @@ def chassis_step(q: npt.ArrayLike, q_next: npt.ArrayLike) -> list[float]:
     ``next_state`` moves the chassis by the exact arc of the constant body twist ``F Δθ``; this
     inverts that arc, so ``odometry(q, chassis_step(q, q_next)) == q_next`` to rounding.
 
-    Example Input: ``chassis_step([0, 0, 0], [0, 0.0475, 0])``
-    Output: ``[1, 1, 1, 1]`` (all wheels one radian forward: r = 0.0475 m)
+    Examples
+    --------
+    All wheels one radian forward (r = 0.0475 m):
+
+    >>> np.round(chassis_step([0, 0, 0], [0, 0.0475, 0]), 12)
+    array([1., 1., 1., 1.])
     """
     phi, x, y = (float(v) for v in np.asarray(q, dtype=float)[:3])
     phi1, x1, y1 = (float(v) for v in np.asarray(q_next, dtype=float)[:3])
@@ -264,8 +272,22 @@ def _fit() -> tuple[NDArray[np.float64], NDArray[np.float64]]:
 def landing_in_swing_frame(speed: float) -> NDArray[np.float64]:
     """Landing point (x ahead, y left) [m] in the swing frame for speed ``s``: cubic fits of ``CALIBRATION``.
 
-    Example Input: ``landing_in_swing_frame(1.0)``
-    Output: about ``[1.43, 0.008]`` (the table's last row)
+    Parameters
+    ----------
+    speed : float
+        The swing's speed parameter s, in ``SPEED_RANGE``.
+
+    Returns
+    -------
+    NDArray[np.float64], shape (2,)
+        The landing point's (x ahead, y left) in the swing frame [m].
+
+    Examples
+    --------
+    The fastest swing lands about 1.46 m ahead (the calibration table's last row: 1.4571, 0.0087):
+
+    >>> landing_in_swing_frame(1.0).round(3)
+    array([1.457, 0.008])
     """
     cx, cy = _fit()
     return np.array([np.polyval(cx, speed), np.polyval(cy, speed)])
@@ -409,7 +431,7 @@ def planned_rates(
     with the speeds as the null-space motion, the control loop's step then reproduces the planned
     step exactly (next_state is Euler in the joints and wheels, exact odometry in the chassis); the
     chord twist log(X_i⁻¹X_i+1)/Δt differs from it at second order, which the near-straight arm of
-    the swing amplifies into 4-23 cm of chassis/arm drift (measured before this feedforward was chosen).
+    the swing amplifies into chassis drift: 7 mm at s = 0.6, 5 cm and saturated speeds at s = 1.
     """
     C = np.asarray(configs, dtype=float)
     d = np.diff(C[:, :12], axis=0) / DT
