@@ -9,7 +9,7 @@
   at {e} and let go with {e}'s velocity, would come down (``ballistics.ballistic_landing``) within
   ``THROW_LIMITS["predicted_landing"]`` of the target.  That kinematic prediction ignores the gripper's
   opening time and the cube's offset and spin in the fingers: in the replay it is 10-32 mm off the
-  first touch-down (README, "Throw"), the calibrated planner's prediction 0-3 mm.
+  first touch-down (docs/throw.md), the calibrated planner's prediction 0-3 mm.
 """
 
 from __future__ import annotations
