@@ -111,30 +111,54 @@ def run_variant(task):
     return result, row
 
 
+#: one colour a controller (Okabe-Ito, distinguishable in colour-blind vision); the event marks are black
+EXACT = 1e-12  # |X_err| below this at t = 0 is a start on the reference (float rounding, not an error)
+VARIANT_COLOURS = ["#0072B2", "#E69F00", "#009E73", "#D55E00", "#CC79A7", "#56B4E9"]
+
+
 def variants_figure(results: list, names: list[str]):
-    """|X_err| of each variant against time, with the segment boundaries and the gripper events."""
+    """|X_err| of each variant against time, with the segment boundaries and the gripper events.
+
+    One colour a controller; the gripper events are black (dashed: closes, dash-dotted: opens) and
+    the segment boundaries thin grey, so no mark shares a colour with a curve; the legend sits to
+    the right of the axes, outside the curves; the log axis shows every value of every curve
+    (``plot.log_limits``).
+    """
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(10.0, 5.5))
-    ax = fig.subplots()
+    from youbot_capstone.plot import log_limits
+
+    curves = []
     for result, name in zip(results, names):
-        ax.semilogy(result.times, np.maximum(np.linalg.norm(result.xerr, axis=1), 1e-9), linewidth=1.3, label=name)
-    ax.axhline(CONVERGED, color="0.4", linestyle="-.", linewidth=0.9, label=f"{CONVERGED:g}")
+        norm = np.linalg.norm(result.xerr, axis=1)
+        if norm[0] < EXACT:  # starts on the reference: 0 at t = 0 (rounding), drawn from the next line
+            curves.append((result.times[1:], norm[1:], f"{name}\n(|X_err| = {norm[0]:.0e} at t = 0)"))
+        else:
+            curves.append((result.times, norm, name))
+    lo, hi = log_limits(np.concatenate([norm for _, norm, _ in curves]))
+    fig = Figure(figsize=(11.0, 5.5))
+    ax = fig.subplots()
+    for (times, norm, label), colour in zip(curves, VARIANT_COLOURS):
+        ax.semilogy(times, norm, linewidth=1.3, color=colour, label=label)
+    ax.axhline(CONVERGED, color="0.45", linestyle=(0, (6, 2, 1, 2)), linewidth=0.9,
+               label=f"|X_err| = {CONVERGED:g}")
     ranges = results[0].segment_lines  # every variant tracks the same reference
     for i, (first, last) in enumerate(ranges):
         if i:
-            ax.axvline(first * 0.01, color="0.6", linestyle=":", linewidth=0.8)
+            ax.axvline(first * 0.01, color="0.75", linestyle="-", linewidth=0.7, zorder=0.5)
         ax.annotate(f"{i + 1}", (0.5 * (first + last) * 0.01, 1.0), xycoords=("data", "axes fraction"),
-                    ha="center", va="bottom", fontsize=8, color="0.35")
-    ax.axvline((ranges[2][0] + 1) * 0.01, color="tab:green", linestyle="--", linewidth=1.0, label="gripper closes")
-    ax.axvline((ranges[6][0] + 1) * 0.01, color="tab:red", linestyle="--", linewidth=1.0, label="gripper opens")
+                    xytext=(0, 2), textcoords="offset points", ha="center", va="bottom", fontsize=8, color="0.3")
+    for line, style, label in ((ranges[2][0] + 1, "--", "gripper closes"), (ranges[6][0] + 1, "-.", "gripper opens")):
+        ax.axvline(line * 0.01, color="k", linestyle=style, linewidth=1.0, label=label)
+    ax.set_xlim(0.0, results[0].times[-1])
+    ax.set_ylim(lo, hi)
     ax.set_xlabel("time [s]   (numbers on top: trajectory segments)")
-    ax.set_ylabel("|X_err|")
-    ax.set_ylim(1e-7, 3.0)
-    ax.grid(True, which="both", alpha=0.25)
-    ax.legend(loc="lower left", fontsize=8, ncol=2)
+    ax.set_ylabel("|X_err|  (log)")
+    ax.grid(True, which="major", alpha=0.3)
+    ax.grid(True, which="minor", alpha=0.1)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8.5, borderaxespad=0.0)
     fig.suptitle("Controller variants on the default task (start 0.46 m, 45° off; the last: exact start)")
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.07, right=0.78, bottom=0.1, top=0.88)
     return fig
 
 

@@ -14,6 +14,7 @@ import math
 
 import matplotlib
 import numpy as np
+import numpy.typing as npt
 from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 from matplotlib.ticker import FixedLocator, FuncFormatter, NullFormatter
@@ -24,7 +25,26 @@ from .outputs import COMPONENTS, PLOT_DPI, PLOT_NAME, PNG_NAME, PlotData, plot_d
 from .planning import CONVERGED
 from .simulation import Result
 
-__all__ = ["error_plot", "figure_bytes", "plot_files"]
+__all__ = ["error_plot", "figure_bytes", "log_limits", "plot_files"]
+
+#: [-] the smallest |X_err| a log axis shows: below it a float64 pose difference is rounding noise
+LOG_FLOOR = 1e-16
+
+
+def log_limits(values: npt.ArrayLike) -> tuple[float, float]:
+    """The y limits of a log axis that shows every value of ``values``: from the decade below half
+    the smallest positive value (at least ``LOG_FLOOR``; zeros are drawn on that floor) to three
+    times the largest.  Every phase of a run shows, however far its error falls.
+
+    Example Input: ``log_limits([1.0, 3e-11, 1e-4])``
+    Output: ``(1e-11, 3.0)``
+    """
+    v = np.asarray(values, dtype=float).ravel()
+    positive = v[np.isfinite(v) & (v > 0.0)]
+    if positive.size == 0:
+        return LOG_FLOOR, 1.0
+    floor = max(LOG_FLOOR, 10.0 ** math.floor(math.log10(positive.min() / 2.0)))
+    return floor, max(3.0 * float(positive.max()), 10.0 * floor)
 
 
 def plot_files(data: PlotData) -> dict[str, bytes]:
@@ -53,14 +73,15 @@ def error_plot(data: PlotData | Result, title: str = "") -> Figure:
         ax.set_ylabel(f"{'angular' if unit == 'rad' else 'linear'} error [{unit}]")
         ax.legend(loc="lower right", ncol=3, fontsize=9)
     norm = np.linalg.norm(e, axis=1)
-    axes[2].semilogy(t, np.maximum(norm, 1e-12), color="k", linewidth=1.2, label="|X_err|")
+    lo, hi = log_limits(norm)
+    axes[2].semilogy(t, np.maximum(norm, lo), color="k", linewidth=1.2, label="|X_err|")
     # decade labels as plain text (10⁻³): matplotlib's default writes them in mathtext, whose parser
     # costs more than the rest of the plot
     axes[2].yaxis.set_major_formatter(FuncFormatter(_decade_label))
     axes[2].yaxis.set_minor_formatter(NullFormatter())
     axes[2].axhline(CONVERGED, color="0.4", linestyle="-.", linewidth=0.9, label=f"{CONVERGED:g}")
-    axes[2].set_ylim(max(1e-9, norm.min() / 3), norm.max() * 3)
-    axes[2].set_ylabel("|X_err|")
+    axes[2].set_ylim(lo, hi)
+    axes[2].set_ylabel("|X_err|  (log)")
     axes[2].legend(loc="upper right", fontsize=9)
     marks = data.marks
     for ax in axes:  # within the data's time range: no limits to update, one artist for the three
