@@ -27,6 +27,13 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", metavar="DIR", help="output folder (default: results/throw)")
     args = parser.parse_args(argv)
+    from youbot_capstone.physics.scene import MissingSimDependency, import_mujoco
+
+    try:  # README.txt and log.txt hold the replay's landing: without MuJoCo they could not be these results
+        import_mujoco()
+    except MissingSimDependency as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     task = os.path.relpath(FOLDER) if FOLDER.is_relative_to(Path.cwd()) else str(FOLDER)
     return cli_main(["run", task] + (["--out", args.out] if args.out else []))
 

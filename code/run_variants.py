@@ -182,6 +182,13 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", metavar="DIR", help="output folder (default: results/variants)")
     args = parser.parse_args(argv)
+    from youbot_capstone.physics.scene import MissingSimDependency, import_mujoco
+
+    try:  # the table's physics column needs MuJoCo: say so before anything is written
+        import_mujoco()
+    except MissingSimDependency as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     from youbot_capstone.outputs import write_files
     from youbot_capstone.plot import figure_bytes
     from youbot_capstone.task import load_task

@@ -67,14 +67,20 @@ def _records(folder):
     return [json.loads(line) for line in (folder / "tasks.jsonl").read_text().splitlines()]
 
 
+#: Tasks of the physics sweep: enough for both workers to take several (each task is a run, a check and
+#: a replay, about a second on one core), few enough to keep the two sweeps of the comparison short.
+PHYSICS_TASKS = 8
+
+
 def test_cluster_sweep_with_physics_matches_a_local_run(cluster, tmp_path, capsys):
     address, _ = cluster
     local, remote = tmp_path / "local", tmp_path / "remote"
-    assert main(["sweep", "20", "--seed", "3", "--physics", "--jobs", "2", "--out", str(local), "--quiet"]) == 0
-    assert main(["sweep", "20", "--seed", "3", "--physics", "--scheduler", address, "--out", str(remote),
+    n = str(PHYSICS_TASKS)
+    assert main(["sweep", n, "--seed", "3", "--physics", "--jobs", "2", "--out", str(local), "--quiet"]) == 0
+    assert main(["sweep", n, "--seed", "3", "--physics", "--scheduler", address, "--out", str(remote),
                  "--quiet"]) == 0
     a, b = _records(local), _records(remote)
-    assert [r["index"] for r in b] == list(range(20))
+    assert [r["index"] for r in b] == list(range(PHYSICS_TASKS))
     assert a == b  # every per-task figure, bit for bit (each task is a pure function of seed and index)
     assert "physics_position_mm" in b[0]["figures"]
     assert (local / "sweep.txt").read_text() == (remote / "sweep.txt").read_text()

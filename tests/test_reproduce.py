@@ -10,6 +10,7 @@ from the target, the flight and the resting point come from MuJoCo): that line i
 .ci/lock.txt's, the environment that wrote the committed files, where it too is byte for byte.
 """
 
+import importlib.util
 import shutil
 
 import pytest
@@ -21,7 +22,11 @@ from youbot_capstone.cli import main
 THROW_REPLAY = "physics replay ("  # results/throw's log.txt and README.txt: the MuJoCo replay's line
 
 
-@pytest.mark.parametrize("name", ["best", "overshoot", "newTask", "throw"])  # throw: README.txt holds its replay
+NO_SIM = importlib.util.find_spec("mujoco") is None  # a core-only install: a throw's README has no landing
+THROW = pytest.param("throw", marks=pytest.mark.skipif(NO_SIM, reason="needs the sim extra"))
+
+
+@pytest.mark.parametrize("name", ["best", "overshoot", "newTask", THROW])  # throw: README.txt holds its replay
 def test_a_fresh_run_reproduces_the_committed_text_files(tmp_path, monkeypatch, capsys, name):
     folder = tmp_path / "results" / name
     folder.mkdir(parents=True)

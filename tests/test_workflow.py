@@ -198,6 +198,7 @@ def test_feedforward_only_from_the_exact_start_tracks_the_reference_and_places_t
     (the default) it is second order in Δt and stays below 1e-4 (2.3e-5 at k = 1, a quarter at k = 2);
     with the course's J_e at the step's start (``jacobian_at = "start"``, the Euler step) it is first
     order: 1.7e-3 at k = 1, half that at k = 2.  Feedback removes either (the page: "should come close")."""
+    pytest.importorskip("mujoco")
     from youbot_capstone.physics.replay import replay
 
     errors, results = {}, {}
@@ -260,6 +261,8 @@ def variants_physics_column(line: str) -> tuple[str, str]:
 
 def test_committed_variants_are_what_the_runscript_writes_and_teach_what_the_readme_says(tmp_path, monkeypatch):
     import runpy
+
+    pytest.importorskip("mujoco")  # the table's physics column
 
     module = runpy.run_path(str(ROOT / "code" / "run_variants.py"), run_name="not_main")
     monkeypatch.chdir(tmp_path)  # run as from the repository root, into results/variants
