@@ -1,41 +1,61 @@
-"""The committed results folders reproduce: log.txt and README.txt of a fresh run are the committed ones.
+"""The committed results folders are what their runscripts write: ``python code/run_<name>.py``.
 
-The runscripts run ``youbot-capstone run results/<name>`` from the repository root, and log.txt and
-README.txt record that command and folder.  So the fresh run happens the same way, in a temporary
-copy of the layout (``results/<name>/task.toml``) with the working directory at its root.
+A runscript runs ``youbot-capstone run results/<name>`` from the repository root, and log.txt and
+README.txt record that command and folder.  So each runscript runs here from a temporary copy of
+the repository's layout (``code/run_<name>.py``, ``results/<name>/task.toml``) with the working
+directory at its root, and every file it writes is compared with the committed one:
 
-Byte for byte, except the physics replay's line of results/throw (the landing point, its distance
-from the target, the flight and the resting point come from MuJoCo): that line is compared by value
-(tests/committed.py: ±0.5 mm, ±0.2°, its words exactly) unless the installed versions are
-.ci/lock.txt's, the environment that wrote the committed files, where it too is byte for byte.
+* the CSVs (youbot.csv, Xerr.csv, reference.csv) and task files: byte for byte (numpy and Python
+  floats only);
+* log.txt and README.txt: byte for byte, except the physics replay's line of results/throw (the
+  landing point, its distance from the target, the flight and the resting point come from MuJoCo),
+  which is compared by value (tests/committed.py: ±0.5 mm, ±0.2°, its words exactly);
+* the figures (Xerr.pdf, Xerr.png, top_view.png: matplotlib's bytes): byte for byte under the lock.
+
+Under the lock (installed versions = .ci/lock.txt, the environment that wrote results/*) every file
+is byte for byte, the engine's line too: regenerating results there changes nothing.  The videos
+(youbot.mp4, youbot_still.png) are written by ``replay --video``, not by the runscripts.
 """
 
 import importlib.util
+import runpy
 import shutil
 
 import pytest
 
 from committed import after_marker, assert_reproduces, engine_values_differ, locked
-from conftest import RESULTS
-from youbot_capstone.cli import main
+from conftest import RESULTS, ROOT
 
 THROW_REPLAY = "physics replay ("  # results/throw's log.txt and README.txt: the MuJoCo replay's line
-
+VIDEO_FILES = {"youbot.mp4", "youbot_still.png"}  # replay --video's
+FIGURES = {".pdf", ".png"}
 
 NO_SIM = importlib.util.find_spec("mujoco") is None  # a core-only install: a throw's README has no landing
-THROW = pytest.param("throw", marks=pytest.mark.skipif(NO_SIM, reason="needs the sim extra"))
+NO_PLAN = importlib.util.find_spec("ompl") is None
+RUNSCRIPTS = ["best", "overshoot", "newTask", "milestone1", "milestone2",
+              pytest.param("throw", marks=pytest.mark.skipif(NO_SIM, reason="needs the sim extra")),
+              # its text files and CSVs: tests/test_obstacles_run.py in every environment; here under the
+              # lock (for its figures, top_view.png too), where its planning (~5 s) adds what no other test does
+              pytest.param("obstacles", marks=pytest.mark.skipif(NO_PLAN or not locked(),
+                                                                 reason="needs the plan extra and the lock"))]
 
 
-@pytest.mark.parametrize("name", ["best", "overshoot", "newTask", THROW])  # throw: README.txt holds its replay
-def test_a_fresh_run_reproduces_the_committed_text_files(tmp_path, monkeypatch, capsys, name):
+@pytest.mark.parametrize("name", RUNSCRIPTS)
+def test_a_runscript_rewrites_its_committed_results_folder(tmp_path, monkeypatch, capsys, name):
+    (tmp_path / "code").mkdir()
+    script = shutil.copy(ROOT / "code" / f"run_{name}.py", tmp_path / "code")
     folder = tmp_path / "results" / name
     folder.mkdir(parents=True)
-    shutil.copyfile(RESULTS / name / "task.toml", folder / "task.toml")
+    if (RESULTS / name / "task.toml").exists():
+        shutil.copyfile(RESULTS / name / "task.toml", folder / "task.toml")
     monkeypatch.chdir(tmp_path)
-    assert main(["run", f"results/{name}"]) == 0
-    assert "Done." in capsys.readouterr().out
-    for file in ("log.txt", "README.txt"):  # (the CSV: test_simulation.py)
-        assert_reproduces(folder / file, RESULTS / name / file, after_marker(THROW_REPLAY))
+    assert runpy.run_path(script, run_name="not_main")["main"]([]) == 0
+    committed = sorted(p for p in (RESULTS / name).iterdir() if p.name not in VIDEO_FILES)
+    assert sorted(p.name for p in folder.iterdir()) == [p.name for p in committed]
+    for path in committed:
+        if path.suffix in FIGURES and not locked():
+            continue
+        assert_reproduces(folder / path.name, path, after_marker(THROW_REPLAY) if path.suffix == ".txt" else None)
 
 
 COMMITTED_LANDING = ("physics replay (MuJoCo, 2 ms step): the cube first touches the floor at (0.3005, -1.1975), "

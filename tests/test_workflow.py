@@ -9,7 +9,7 @@ import shutil
 import numpy as np
 import pytest
 
-from committed import assert_reproduces
+from committed import assert_reproduces, locked
 from conftest import RESULTS, ROOT
 from youbot_capstone.cli import main
 from youbot_capstone.csv_io import read_csv
@@ -270,6 +270,9 @@ def test_committed_variants_are_what_the_runscript_writes_and_teach_what_the_rea
     fresh, committed = tmp_path / "results" / "variants", RESULTS / "variants"
     # the table's last column is the MuJoCo replay's: by value (±0.5 mm) unless under .ci/lock.txt
     assert_reproduces(fresh / "README.txt", committed / "README.txt", variants_physics_column)
+    if locked():  # the figures are matplotlib's bytes: the same only with the lock's versions
+        for figure in ("Xerr_variants.png", "Xerr_variants.pdf"):
+            assert_reproduces(fresh / figure, committed / figure)
     for folder, *_ in module["VARIANTS"]:
         assert (fresh / folder / "task.toml").read_text() == (committed / folder / "task.toml").read_text()
     rows = {line.split("  ")[0]: line for line in (committed / "README.txt").read_text().splitlines()}
@@ -292,8 +295,6 @@ def test_committed_variants_are_what_the_runscript_writes_and_teach_what_the_rea
     ("moves 6.9 mm while", "moves 7.0 mm while", True),  # the kinematic check's column
 ])
 def test_the_variants_table_compares_its_physics_column_by_value(tmp_path, old, new, fails):
-    from committed import locked
-
     committed = RESULTS / "variants" / "README.txt"
     text = committed.read_text()
     assert old in text
