@@ -21,10 +21,11 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 LOCK = ROOT / ".ci" / "lock.txt"
 
-#: Tolerance of an engine figure, by the unit printed after it.  A length printed in mm (0.1 mm
-#: resolution): ±0.5 mm; an angle in degrees: ±0.2°; a length in metres (a coordinate of a landing or
-#: resting point, 4 decimals, or a flight in m): ±0.0005 m, the same 0.5 mm.  Any other number (a
-#: time step in ms, a count) must be equal.
+#: Tolerance of an engine figure, by the unit printed after it.  A length printed in mm: ±0.5 mm; an
+#: angle in degrees: ±0.2°; a length in metres (a coordinate of a landing or resting point, or a
+#: flight in m): ±0.0005 m, the same 0.5 mm.  A figure printed more coarsely than its tolerance (a miss
+#: in whole mm) may also move by one unit of its last digit.  Any other number (a time step in ms, a
+#: count) must be equal.
 TOLERANCE = {"mm": 0.5, "°": 0.2, "m": 0.0005}
 
 _PIN = re.compile(r"^([A-Za-z0-9][A-Za-z0-9._-]*)==([^\s;#]+)")
@@ -84,8 +85,11 @@ def engine_values_differ(fresh: str, committed: str) -> str | None:
         if unit is None:
             if a != b:
                 return f"{a} vs the committed {b} (no tolerance: compared exactly)"
-        elif abs(float(a) - float(b)) > TOLERANCE[unit] + 1e-12:
-            return f"{a} {unit} vs the committed {b} {unit}: beyond ±{TOLERANCE[unit]} {unit}"
+        else:
+            decimals = len(b.partition(".")[2]) if "e" not in b.lower() else 0
+            tolerance = max(TOLERANCE[unit], 10.0**-decimals)
+            if abs(float(a) - float(b)) > tolerance + 1e-12:
+                return f"{a} {unit} vs the committed {b} {unit}: beyond ±{tolerance:g} {unit}"
     return None
 
 

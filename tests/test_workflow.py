@@ -289,6 +289,8 @@ def test_committed_variants_are_what_the_runscript_writes_and_teach_what_the_rea
 
 @pytest.mark.parametrize("old, new, fails", [
     ("(0.5 mm off)", "(0.4 mm off)", False),  # mujoco 4.2.0's last digit
+    ("(1414 mm off)", "(1415 mm off)", False),  # printed in whole mm: its last digit may move
+    ("(1414 mm off)", "(1416 mm off)", True),
     ("(1414 mm off)", "(999 mm off)", True),  # and the dashes under the column get shorter
     ("(0.5 mm off)", "(1.1 mm off)", True),
     ("cube at the goal (0.2 mm off)", "cube NOT at the goal (0.2 mm off)", True),
