@@ -9,7 +9,7 @@ import shutil
 import numpy as np
 import pytest
 
-from committed import assert_reproduces
+from committed import assert_reproduces, locked
 from conftest import RESULTS, ROOT
 from youbot_capstone.cli import main
 from youbot_capstone.csv_io import read_csv
@@ -198,6 +198,7 @@ def test_feedforward_only_from_the_exact_start_tracks_the_reference_and_places_t
     (the default) it is second order in Δt and stays below 1e-4 (2.3e-5 at k = 1, a quarter at k = 2);
     with the course's J_e at the step's start (``jacobian_at = "start"``, the Euler step) it is first
     order: 1.7e-3 at k = 1, half that at k = 2.  Feedback removes either (the page: "should come close")."""
+    pytest.importorskip("mujoco")
     from youbot_capstone.physics.replay import replay
 
     errors, results = {}, {}
@@ -261,12 +262,17 @@ def variants_physics_column(line: str) -> tuple[str, str]:
 def test_committed_variants_are_what_the_runscript_writes_and_teach_what_the_readme_says(tmp_path, monkeypatch):
     import runpy
 
+    pytest.importorskip("mujoco")  # the table's physics column
+
     module = runpy.run_path(str(ROOT / "code" / "run_variants.py"), run_name="not_main")
     monkeypatch.chdir(tmp_path)  # run as from the repository root, into results/variants
     assert module["main"](["--out", "results/variants"]) == 0
     fresh, committed = tmp_path / "results" / "variants", RESULTS / "variants"
     # the table's last column is the MuJoCo replay's: by value (±0.5 mm) unless under .ci/lock.txt
     assert_reproduces(fresh / "README.txt", committed / "README.txt", variants_physics_column)
+    if locked():  # the figures are matplotlib's bytes: the same only with the lock's versions
+        for figure in ("Xerr_variants.png", "Xerr_variants.pdf"):
+            assert_reproduces(fresh / figure, committed / figure)
     for folder, *_ in module["VARIANTS"]:
         assert (fresh / folder / "task.toml").read_text() == (committed / folder / "task.toml").read_text()
     rows = {line.split("  ")[0]: line for line in (committed / "README.txt").read_text().splitlines()}
@@ -283,14 +289,14 @@ def test_committed_variants_are_what_the_runscript_writes_and_teach_what_the_rea
 
 @pytest.mark.parametrize("old, new, fails", [
     ("(0.5 mm off)", "(0.4 mm off)", False),  # mujoco 4.2.0's last digit
+    ("(1414 mm off)", "(1415 mm off)", False),  # printed in whole mm: its last digit may move
+    ("(1414 mm off)", "(1416 mm off)", True),
     ("(1414 mm off)", "(999 mm off)", True),  # and the dashes under the column get shorter
     ("(0.5 mm off)", "(1.1 mm off)", True),
     ("cube at the goal (0.2 mm off)", "cube NOT at the goal (0.2 mm off)", True),
     ("moves 6.9 mm while", "moves 7.0 mm while", True),  # the kinematic check's column
 ])
 def test_the_variants_table_compares_its_physics_column_by_value(tmp_path, old, new, fails):
-    from committed import locked
-
     committed = RESULTS / "variants" / "README.txt"
     text = committed.read_text()
     assert old in text
