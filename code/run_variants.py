@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 FOLDER = Path(__file__).resolve().parent.parent / "results" / "variants"
-CONVERGED = 1e-3  # |X_err| counted as converged (planning.CONVERGED)
+CONVERGED = 1e-3  # |X_err| counted as converged (settling.SETTLE_TOLERANCE)
 SEGMENT1 = 9.10  # [s] results/best's segment 1, fixed for every variant (trajectory.settle)
 
 #: (folder, name, gains and feedforward, why these gains).  Kp and Ki in 1/s and 1/s².
