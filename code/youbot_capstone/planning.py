@@ -12,10 +12,10 @@ import numpy as np
 
 from .feasibility import check_control_work
 from .grasps import choose_symmetric, grasp_transforms
-from .inverse_kinematics import nominal_posture, planar_arm_ik  # noqa: F401  (planar_arm_ik: its old home)
+from .inverse_kinematics import nominal_posture, planar_arm_ik  # noqa: F401  (planar_arm_ik: importable from here too)
 from .lie import se3_inv, se3_log
 from .plan import Plan
-from .settling import MAX_SETTLE, SETTLE_FACTOR, error_response, settle_time  # noqa: F401  (old home)
+from .settling import MAX_SETTLE, SETTLE_FACTOR, error_response, settle_time  # noqa: F401  (importable from here too)
 from .task import Task
 from .trajectory_generator import plan_segments, segment_steps
 from .youbot import DT, cube_pose, end_effector_pose
