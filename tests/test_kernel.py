@@ -231,3 +231,19 @@ def test_so3_log_is_the_rotation_part_of_se3_logs_kernel():
         T[:3, :3] = so3_exp(angle * axis / np.linalg.norm(axis))
         T[:3, 3] = RNG.normal(size=3)
         np.testing.assert_array_equal(so3_log(T[:3, :3]), se3_log(T)[:3])
+
+
+def test_the_arm_frame_kernel_and_its_named_view_agree():
+    """``youbot.arm_floats`` (the loop's plain tuple), ``youbot.ArmFrame`` (its named fields) and the
+    kernel that unpacks it (``speeds_floats``, under the same names, in the same order) are one layout."""
+    import inspect
+
+    from youbot_capstone import youbot as yb
+
+    theta = RNG.uniform(-1.5, 1.5, 5).tolist()
+    named = yb.arm_frame(*theta)
+    assert tuple(named) == yb.arm_floats(*theta) and type(yb.arm_floats(*theta)) is tuple
+    unpacked = next(line.split("=")[0].replace(" ", "").split(",")
+                    for line in inspect.getsource(fc.speeds_floats).splitlines() if line.strip().endswith("= arm"))
+    assert tuple(unpacked) == yb.ArmFrame._fields
+    np.testing.assert_allclose(named.radius, yb.J2_OFFSET_X + named.dr2, atol=1e-15)

@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 
 from .lie import _se3_log_floats
 from .manipulability import singularity_rate, singularity_step
-from .youbot import H0, WHEEL_TO_SPEED, WHEEL_TO_YAW, ArmFrame, JointLimits, outside_limits_floats
+from .youbot import H0, WHEEL_TO_SPEED, WHEEL_TO_YAW, JointLimits, outside_limits_floats
 
 __all__ = [
     "SV_TOLERANCE", "Gain", "NO_GAIN", "gain_matrix", "gain_diagonal", "gain_entries", "feedback_floats",
@@ -353,14 +353,15 @@ def _gram_solve_floats(g: tuple[float, ...], b: list[float], tol2: float) -> lis
 def speeds_floats(
     c: ControlConstants,
     theta: list[float],
-    arm: ArmFrame,
+    arm: tuple[float, ...],
     V: list[float],
     null: list[float] | None,
     base_still: bool,
 ) -> tuple[list[float], bool, bool]:
     """The kernel of ``commanded_speeds``: ``(q̇, limited, scaled)`` for the twist ``V`` (in {e}).
 
-    ``theta`` is J1..J5, ``arm`` from ``youbot.arm_floats``, ``null`` the null-space motion
+    ``theta`` is J1..J5, ``arm`` from ``youbot.arm_floats`` (the fields of ``youbot.ArmFrame``, unpacked
+    below under their names), ``null`` the null-space motion
     (9 speeds or None), ``base_still`` freezes the four wheels.  ``limited`` says a joint-limit column
     was zeroed, ``scaled`` that the speeds were scaled down to ``c.max_speed``.
 

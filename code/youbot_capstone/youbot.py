@@ -188,6 +188,10 @@ class ArmFrame(NamedTuple):
     In A the Jacobian is sparse (``arm_frame_jacobian``): wheels ``(0, 0, ·, ·, ·, 0)``, J1
     ``(0, 0, 1, 0, radius, 0)``, Jk ``(0, -1, 0, -dz_k, 0, dr_k)``, J5 ``(xa2, 0, za2, 0, 0, 0)``; the
     control loop solves in A without ever forming J_e (``_control_kernels.speeds_floats``).
+
+    The loop's kernel ``arm_floats`` returns the plain tuple of these fields in this order and the
+    kernels unpack it under these names (a tuple subclass would cost the control step 4 %: its
+    unpacking leaves CPython's fast path); ``arm_frame`` gives the named view.
     """
 
     xa0: float  #: x_A in {e} (the first row of R_Ae)
@@ -211,12 +215,14 @@ class ArmFrame(NamedTuple):
     dz4: float
 
 
-_new_tuple = tuple.__new__  # ArmFrame from a built tuple: a quarter of the NamedTuple constructor's cost
+def arm_frame(t1: float, t2: float, t3: float, t4: float, t5: float) -> ArmFrame:
+    """The ``ArmFrame`` of joint angles J1..J5, its fields named."""
+    return ArmFrame._make(arm_floats(t1, t2, t3, t4, t5))
 
 
-def arm_floats(t1: float, t2: float, t3: float, t4: float, t5: float) -> ArmFrame:
-    """The ``ArmFrame`` of joint angles J1..J5.  Scalar arithmetic: a dozen small numpy calls would
-    cost more than all of it."""
+def arm_floats(t1: float, t2: float, t3: float, t4: float, t5: float) -> tuple[float, ...]:
+    """The ``ArmFrame`` of joint angles J1..J5 as the plain tuple of its 19 fields, in their order (the
+    control loop's kernel).  Scalar arithmetic: a dozen small numpy calls would cost more than all of it."""
     a3 = t2 + t3
     a4 = a3 + t4
     s4, c4 = sin(a4), cos(a4)
@@ -230,11 +236,11 @@ def arm_floats(t1: float, t2: float, t3: float, t4: float, t5: float) -> ArmFram
     radius = J2_OFFSET_X + dr2  # {e} ahead of the J1 axis
     # A's axes in {e} (rows of R_Ae = Ry(-a4) Rz(θ5)); p_e - p_b in A is (ARM_BASE_X c1 + radius, -ARM_BASE_X s1).
     c4c5 = c4 * c5
-    return _new_tuple(ArmFrame, (c4c5, -c4 * s5, -s4, s5, c5, s4 * c5, -s4 * s5, c4, ARM_BASE_X * c1 + radius,
-                                 -ARM_BASE_X * s1, c1, s1, radius, dr2, dz2, dr3, dz3, dr4, dz4))
+    return (c4c5, -c4 * s5, -s4, s5, c5, s4 * c5, -s4 * s5, c4, ARM_BASE_X * c1 + radius, -ARM_BASE_X * s1,
+            c1, s1, radius, dr2, dz2, dr3, dz3, dr4, dz4)
 
 
-def kinematics_floats(c: list[float]) -> tuple[tuple[tuple[float, ...], ...], ArmFrame]:
+def kinematics_floats(c: list[float]) -> tuple[tuple[tuple[float, ...], ...], tuple[float, ...]]:
     """``(pose_floats(c), arm_floats(J1..J5))``: T_se's top rows and the Jacobian's numbers of one
     configuration ``c`` = ``(φ, x, y, J1..J5, ...)``, the kernel of ``end_effector_pose`` and
     ``pose_and_jacobian``.  (The control loop evaluates the two at different joint angles: the pose
@@ -301,9 +307,10 @@ def pose_and_jacobian(config: npt.ArrayLike) -> tuple[NDArray[np.float64], NDArr
          [-0.0238,  0.0238,  0.0001, -0.0001],       mostly along z_e here
          [ 0.0117,  0.0117,  0.0117,  0.0117]]
     """
-    T, arm = kinematics_floats(_config_list(config))
-    R_Ae = np.array([arm[0:3], (arm.ya0, arm.ya1, 0.0), arm[5:8]])  # rows: A's axes in {e}, so a vector
-    # in A maps to {e} by R_Aeᵀ
+    T, floats = kinematics_floats(_config_list(config))
+    arm = ArmFrame._make(floats)
+    # rows: A's axes in {e}, so a vector in A maps to {e} by R_Aeᵀ
+    R_Ae = np.array([(arm.xa0, arm.xa1, arm.xa2), (arm.ya0, arm.ya1, 0.0), (arm.za0, arm.za1, arm.za2)])
     J_A = arm_frame_jacobian(arm)
     J = np.vstack((R_Ae.T @ J_A[:3], R_Ae.T @ J_A[3:]))
     return np.array([*T, (0.0, 0.0, 0.0, 1.0)]), J
