@@ -10,11 +10,12 @@ a line:
   the closing axis y_e is normal to a pair of faces, so θ is the yaw of y_e's horizontal part
   (modulo the cube's 90° symmetry; x_e's when y_e is within 30° of vertical).
 * **cube goal** (x, y, θ): the cube carried rigidly from the grasp ({e}'s pose at the grasp and
-  the cube resting at the start fix the cube in {e}), read off at the release line.
-(The events, the cube start and goal are ``gripper.infer_cube_poses``'s, the reading ``check --scene6``
-makes too.)
-
+  the cube resting at the start fix the cube in {e}, centred between the fingers), read off at the
+  release line.
 * **initial error**: {e} at the first line against ``T_se,initial`` (the reference's first pose).
+
+The events, the cube start and the cube goal are ``gripper.infer_cube_poses``'s: ``check --scene6``
+reads a CSV the same way, by the same function.
 """
 
 from __future__ import annotations
