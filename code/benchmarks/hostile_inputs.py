@@ -106,6 +106,8 @@ class Sandbox:
         os.link(self.zip, root / "hard.zip")
         (root / "soft.toml").symlink_to(self.task / "task.toml")
         (root / "stdout").symlink_to("/proc/self/fd/1")
+        (root / "devnull").symlink_to("/dev/null")  # links, never the devices' own names: a writer that
+        (root / "devfull").symlink_to("/dev/full")  # renames replaces the link in the sandbox, not /dev
         self.fifo = root / "fifo"
         os.mkfifo(self.fifo)
         self.device = root / "nul"
@@ -124,7 +126,7 @@ class Sandbox:
                  self.zip, r / "hard.zip", self.fifo, r / "stdout", r / "sock", "/proc/version", "/proc/self/x",
                  r / "O" / ("a" * 250), r / "O" / ("a" * 256), r / ("b" * 300) / "x", r / "/".join(["c" * 200] * 25),
                  os.fsdecode(os.fsencode(str(r / "O")) + b"/\xff\x1b[31m.csv"), str(r / "O" / "new.csv") + "/", "",
-                 r / "O", r / "T", "/dev/null", "/dev/full"]
+                 r / "O", r / "T", r / "devnull", r / "devfull"]
         if self.device is not None:
             names.append(self.device)
         return [str(n) for n in names]
@@ -146,10 +148,17 @@ class Sandbox:
         self.inputs = {p: p.read_bytes() if p.is_file() else b"" for p in self.inputs}  # outputs may replace others
         if not stat.S_ISFIFO(os.lstat(self.fifo).st_mode):
             out.append("the FIFO was replaced")
+            self.fifo.unlink()
+            os.mkfifo(self.fifo)  # repaired: the next case finds it as it was
         if self.device is not None and not stat.S_ISCHR(os.lstat(self.device).st_mode):
             out.append("the device node was replaced")
-        if not os.path.islink(self.root / "stdout"):
-            out.append("the link to /proc/self/fd/1 was replaced")
+            self.device.unlink()
+            os.mknod(self.device, stat.S_IFCHR | 0o666, os.makedev(1, 3))
+        for link, to in (("stdout", "/proc/self/fd/1"), ("devnull", "/dev/null"), ("devfull", "/dev/full")):
+            if not os.path.islink(self.root / link):
+                out.append(f"the link {link} was replaced")
+                (self.root / link).unlink()
+                (self.root / link).symlink_to(to)
         if not stat.S_ISCHR(os.stat("/dev/null").st_mode):
             out.append("/dev/null is no longer a character device")
         for _folder, _, names in os.walk(self.root):
@@ -172,10 +181,11 @@ def task_text(rng: random.Random) -> str:
     return f"[throw]\ntarget = [{rng.choice(NUMBERS)}, 0.5]\n"
 
 
-def make_case(rng: random.Random, box: Sandbox, listeners: dict[str, Listener]) -> list[str]:
-    """One argv of the kinds above."""
+def make_case(rng: random.Random, box: Sandbox, listeners: dict[str, Listener], light: bool = False) -> list[str]:
+    """One argv of the kinds above (``light``: only the output and option kinds, no unbounded work)."""
     target = rng.choice(box.targets())
-    kind = rng.choice(["drive", "drive", "reference", "grade", "replay", "sweep", "sweep", "task", "numbers"])
+    kinds = ["drive", "drive", "reference", "grade", "replay", "sweep", "sweep", "task", "numbers"]
+    kind = rng.choice(kinds[:5] + kinds[-1:] if light else kinds)
     if kind == "drive":
         return ["drive", "--sample", rng.choice(["spin", "forward"]), "--seconds", rng.choice(["0.05", "0.004"]),
                 "--out", target]
@@ -186,14 +196,12 @@ def make_case(rng: random.Random, box: Sandbox, listeners: dict[str, Listener]) 
     if kind == "replay":
         option = rng.choice(["--video", "--still", "--margins", "--timestep"])
         if option == "--video":
-            if not target.endswith(".mp4"):  # never a new file in /dev
-                target = str(box.root / "O" / "v.mp4") if target.startswith("/dev/") else target + ".mp4"
-            return ["replay", str(box.task), "--video", target]
+            return ["replay", str(box.task), "--video", target if target.endswith(".mp4") else target + ".mp4"]
         if option == "--still":
             return ["replay", str(box.task), "--video", str(box.root / "O" / "v.mp4"), "--still", f"0:{target}"]
-        if option == "--margins":
+        if option == "--margins" and not light:
             return ["replay", str(box.task), "--margins", "--timestep", rng.choice(["0.0001", "0.0002"])]
-        return ["replay", str(box.task), "--timestep", rng.choice(NUMBERS)]
+        return ["replay", str(box.task), "--timestep", rng.choice(NUMBERS[:7] if light else NUMBERS)]
     if kind == "sweep":
         which = rng.choice(["n", "obstacles", "seed", "engine", "scheduler", "listener"])
         base = ["sweep", "2", "--out", str(box.root / "O" / "S")]
@@ -261,14 +269,16 @@ def subprocess_cases(box: Sandbox) -> list[tuple[list[str], dict[str, str]]]:
     odd = os.fsdecode(os.fsencode(str(box.root / "O")) + b"/\xff\x1b[31m.csv")
     return [(["drive", "--sample", "spin", "--out", odd], strict),
             (["reference", str(box.task), "--out", odd], strict),
-            (["drive", "--sample", "spin", "--seconds", "0.05", "--out", str(box.root / "stdout")], dict(os.environ)),
-            (["drive", "--sample", "spin", "--seconds", "0.05", "--out", "/dev/stdout"], dict(os.environ))]
+            (["drive", "--sample", "spin", "--seconds", "0.05", "--out", str(box.root / "stdout")], dict(os.environ))]
 
 
 def main_(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--cases", type=int, default=300, help="generated cases (default 300)")
     parser.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
+    parser.add_argument("--light", action="store_true",
+                        help="only outputs and options: no case that asks for unbounded work (for trying an older "
+                             "version without its hangs and gigabytes)")
     args = parser.parse_args(argv)
     rng = random.Random(args.seed)
     os.environ.setdefault("YOUBOT_CAPSTONE_PLOT_PROCESS", "0")
@@ -281,7 +291,7 @@ def main_(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory() as folder:
         box = Sandbox(Path(folder))
         for _ in range(args.cases):
-            case = make_case(rng, box, listeners)
+            case = make_case(rng, box, listeners, args.light)
             status, _, stderr, seconds = run_case(case)
             tried += 1
             why = breaks(status, stderr) or "; ".join(box.broken(case)) or None
