@@ -407,6 +407,10 @@ def write_files(folder: str | os.PathLike[str], files: Mapping[str, bytes], opti
             target = resolve(out / name, option)
             if inputs:
                 check_not_input(out / name, option, inputs)
+            if not target.stream and target.path.parent != out:  # a link to a file in another folder
+                problem = folder_problem(target.path.parent, create=False)
+                if problem is not None:
+                    raise OutputError(option, problem)
             targets[name] = target
         for name, data in files.items():
             target = targets[name]
@@ -415,14 +419,13 @@ def write_files(folder: str | os.PathLike[str], files: Mapping[str, bytes], opti
                 streams.append((target.path, data, _open_stream(target.path)))
             else:
                 staged.append((_stage(target.path.parent, target.path.name, data), target.path))
-        done = _replace_all(staged, option)
+        _replace_all(staged, option)
         while streams:
             path, data, fd = streams.pop(0)
             current = path
             _write_stream(fd, [data])
-            done.append(path)
         created = []  # kept: the outputs are in them
-        return [out / name for name in files] if len(done) == len(files) else done
+        return [out / name for name in files]
     except OutputError:
         raise
     except OSError as exc:
