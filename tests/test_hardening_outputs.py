@@ -6,6 +6,7 @@ addresses.  One regression test per cause (test_hardening.py's style).
 Every output goes through ``youbot_capstone.files``: these tests hold each command to its rules.
 """
 
+import contextlib
 import os
 import socket
 import stat
@@ -505,3 +506,38 @@ def test_half_done_cases_are_refused_or_done_whole(tmp_path, capsys, monkeypatch
     assert main(["grade", str(tmp_path / "none"), "--html", str(locked / "r.html")]) == 2
     one_line_error(capsys, "append-only")
     assert listing(locked) == []
+
+
+def test_a_cluster_sweep_that_loses_its_scheduler_ends_within_a_stated_time(monkeypatch):
+    distributed = pytest.importorskip("distributed")
+    from youbot_capstone import sweep
+
+    class Client:  # a client whose scheduler went away: nothing ever completes
+        status = "connecting"
+        cancelled = []
+
+        def nthreads(self):
+            return {"worker": 1}
+
+        def submit(self, *args, **kwargs):
+            return object()
+
+        def cancel(self, futures):
+            self.cancelled.extend(futures)
+
+        def as_current(self):
+            return contextlib.nullcontext()
+
+    def wait(futures, timeout, return_when):
+        time.sleep(timeout)
+        raise TimeoutError
+
+    monkeypatch.setattr(distributed, "wait", wait)
+    monkeypatch.setattr(sweep, "POLL_S", 0.05)
+    monkeypatch.setattr(sweep, "LOST_SCHEDULER_S", 0.3)
+    client = Client()
+    t0 = time.monotonic()
+    with pytest.raises(sweep.SchedulerError, match="lost for more than 0.3 s"):
+        list(sweep._dask(((0, i, sweep.SweepOptions()) for i in range(10**9)), client))
+    assert time.monotonic() - t0 < 5.0
+    assert len(client.cancelled) == sweep.IN_FLIGHT  # the window, all cancelled; never 10⁹ submitted

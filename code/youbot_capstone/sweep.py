@@ -93,6 +93,11 @@ SCHEMES = ("tcp",)
 DASK_PORT = 8786
 #: The largest handshake a scheduler sends [bytes] (it is a small dict, ~100 bytes).
 MAX_HANDSHAKE = 1 << 16
+#: [s] how often a cluster sweep looks at its connection while it waits for results.
+POLL_S = 5.0
+#: [s] a scheduler unreachable this long ends a cluster sweep (the client reconnects meanwhile:
+#: Dask's default connect timeout is 30 s).
+LOST_SCHEDULER_S = 60.0
 #: Failures printed in full after the summary (all of them are saved with --out).
 PRINTED_FAILURES = 20
 #: The garbage collector's thresholds while tasks run: a control loop allocates about a container a
@@ -517,26 +522,40 @@ def _dask(work: Iterable[tuple[int, int, SweepOptions]], client: Any) -> Iterato
     At most ``IN_FLIGHT`` tasks a worker thread are submitted at once, more as they finish.  Each
     task is a pure function of its argument (``pure=True`` keys it by its value), so a task whose
     worker dies is simply recomputed elsewhere by the scheduler: nothing is lost, and
-    ``Summary.add`` ignores a second report of the same index.
+    ``Summary.add`` ignores a second report of the same index.  The wait for results is a poll of
+    ``POLL_S``: a client that has lost its scheduler for ``LOST_SCHEDULER_S`` ends the sweep with
+    ``SchedulerError`` instead of waiting forever.
     """
-    from distributed import as_completed
+    from distributed import wait
 
     items = iter(work)
     threads = max(1, sum(client.nthreads().values()))
-    first = [client.submit(run_one, w, pure=True, retries=2) for _, w in zip(range(IN_FLIGHT * threads), items)]
-    queue = as_completed(first, loop=client.loop)
-    live = set(first)
+    live = {client.submit(run_one, w, pure=True, retries=2) for _, w in zip(range(IN_FLIGHT * threads), items)}
+    lost_since: float | None = None
     try:
-        for fut in queue:
-            live.discard(fut)
-            outcome = fut.result()
-            fut.release()
-            w = next(items, None)
-            if w is not None:
-                nxt = client.submit(run_one, w, pure=True, retries=2)
-                live.add(nxt)
-                queue.add(nxt)
-            yield outcome
+        while live:
+            try:
+                with client.as_current():  # wait() looks for the current client (this one is not the default)
+                    done, _ = wait(list(live), timeout=POLL_S, return_when="FIRST_COMPLETED")
+            except TimeoutError:
+                done = set()
+            if not done:
+                if client.status == "running":
+                    lost_since = None
+                elif lost_since is None:
+                    lost_since = time.monotonic()
+                elif time.monotonic() - lost_since > LOST_SCHEDULER_S:
+                    raise SchedulerError(f"--scheduler: the connection to the Dask scheduler was lost for more "
+                                         f"than {LOST_SCHEDULER_S:g} s")
+                continue
+            for fut in sorted(done, key=lambda f: f.key):
+                live.discard(fut)
+                outcome = fut.result()
+                fut.release()
+                w = next(items, None)
+                if w is not None:
+                    live.add(client.submit(run_one, w, pure=True, retries=2))
+                yield outcome
     finally:
         client.cancel(list(live))
 
