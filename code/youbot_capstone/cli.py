@@ -521,8 +521,8 @@ def cmd_reference(args: argparse.Namespace) -> int:
         _check_one(out, inputs)
         reference = reference_of(task)
         _write_one(out, reference_text(reference), inputs)
-    except UserError as exc:
-        return _fail(str(exc))
+    except UserError as exc:  # a PlanningError carries its own exit status
+        return _fail(str(exc), exc.exit_status)
     print(f"wrote {len(reference)} reference rows ({(len(reference) - 1) * 0.01 / task.k:.2f} s, k = {task.k}) "
           f"to {safe_text(out)}")
     return EXIT_OK
