@@ -104,6 +104,16 @@ def test_split_variants_are_each_graded(tmp_path):
     assert "2 variants" in top(rep, "results").reason
 
 
+def test_unnamed_results_folders_get_their_roles_by_content(tmp_path):
+    r = reproducer_1(tmp_path)
+    for old, new in (("best", "run1"), ("overshoot", "run2"), ("new_task", "run3")):
+        (r / "results" / old).rename(r / "results" / new)
+    rep = grade(r, physics=False)
+    res = top(rep, "results")
+    assert res.verdict == WARN and res.figures["mapped"] == {"best": "run1", "overshoot": "run2", "newTask": "run3"}
+    assert "run2 taken for overshoot by its content" in res.reason and fails(rep) == set()
+
+
 # --- 2. file roles by content --------------------------------------------------------------------
 
 

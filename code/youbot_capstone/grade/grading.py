@@ -247,15 +247,71 @@ def _submission_items(layout: Layout) -> list[Item]:
                           + (f" (found {found})" if found else "") + extra + hint
                           + (f" ({'; '.join(layout.notes)})" if layout.notes else ""), mapped))
     else:
-        items.append(Item("results", PASS, f"{where or 'results/'}: {found}{extra}"
+        by_content = any("by its content" in n for n in layout.notes)  # the page names the folders
+        items.append(Item("results", WARN if by_content else PASS, f"{where or 'results/'}: {found}{extra}"
                           + (f" ({'; '.join(layout.notes)})" if layout.notes else ""), mapped))
     return items
+
+
+def roles_by_content(layout: Layout) -> None:
+    """Give missing roles to unnamed folders of ``results/`` (``run1``, ``FF+PI``) by what they hold.
+
+    A folder whose CSV takes the cube from and to other poses than the page's defaults (by more than
+    ``POSE_NEAR``) is ``newTask``; of those that solve the default task, the one whose X_err
+    overshoots most (at least ``OVERSHOOT_VISIBLE``) is ``overshoot`` and the least ``best``.  Each
+    assignment is said in the results item.
+    """
+    from .infer import DEFAULT_CUBE_GOAL, DEFAULT_CUBE_INITIAL, pose_distance
+    from .items import OVERSHOOT_VISIBLE, POSE_NEAR
+    from .layout import _has_robot_csv
+    from .xerr import analyse
+
+    missing = [n for n in RESULT_NAMES if n not in layout.results]
+    if not missing or layout.results_folder is None:
+        return
+    found: list[tuple[str, Path, bool, float]] = []  # (name, folder, default task, overshoot)
+    for name in layout.extra_results[:20]:
+        folder = layout.results_folder / name
+        if not _has_robot_csv(folder):
+            continue
+        ff = folder_files(folder)
+        configs, _ = load_csv(ff)
+        if configs is None:
+            continue
+        facts = infer_csv(configs)
+        if facts.cube_start is None or facts.cube_goal is None:
+            continue
+        ds, ys = pose_distance(facts.cube_start, DEFAULT_CUBE_INITIAL)
+        dg, yg = pose_distance(facts.cube_goal, DEFAULT_CUBE_GOAL)
+        default = ds <= POSE_NEAR[0] and ys <= POSE_NEAR[1] and dg <= POSE_NEAR[0] and yg <= POSE_NEAR[1]
+        series, _ = load_xerr(ff, len(configs))
+        over = analyse(series, facts.grasp_time)["overshoot"] if series is not None else 0.0
+        found.append((name, folder, default, over))
+    taken: set[str] = set()
+
+    def give(role: str, pick: tuple[str, Path, bool, float] | None, why: str) -> None:
+        if pick is None or role not in missing or pick[0] in taken:
+            return
+        layout.results[role] = pick[1]
+        taken.add(pick[0])
+        layout.notes.append(f"{pick[0]} taken for {role} by its content ({why})")
+
+    new = [f for f in found if not f[2]]
+    give("newTask", new[0] if new else None, "other cube poses than the default")
+    same = sorted((f for f in found if f[2] and f[0] not in taken), key=lambda f: f[3])
+    if same and same[-1][3] >= OVERSHOOT_VISIBLE:
+        give("overshoot", same[-1], f"X_err overshoots {100 * same[-1][3]:.0f} %")
+    rest = [f for f in same if f[0] not in taken]
+    if rest:
+        give("best", rest[0], f"the default task, X_err overshoots {100 * rest[0][3]:.0f} %")
+    layout.extra_results = [n for n in layout.extra_results if n not in taken]
 
 
 def _grade_layout(layout: Layout, display: str, source: str, *, physics: bool,
                   tse_initial: NDArray[np.float64], margins: bool, engine: str = "mujoco") -> Report:
     embed = source == "zip"
     if layout.kind == "submission":
+        roles_by_content(layout)
         items = _submission_items(layout)
         folders = []
         for n in RESULT_NAMES:
