@@ -580,6 +580,53 @@ def _xerr_row_zero(sub):
     f.rename(f.with_name("error log.csv"))
 
 
+def _python_npy(sub):
+    f = sub / "results/best"
+    np.save(f / "Xerr.npy", read_table(f / "Xerr.csv").values)
+    (f / "Xerr.csv").unlink()
+    (f / "Xerr.pdf").unlink()
+
+
+def _matlab_avi(sub):
+    for p in (sub / "code").iterdir():
+        p.unlink()
+    (sub / "code/runscript.m").write_text("% runscript: calls the capstone\nX = TrajectoryGenerator(Tse, Tsc);\n")
+    (sub / "code/NextState.m").write_text("function q = NextState(q, u, dt, wmax)\nend\n")
+    (sub / "results/overshoot/youbot.mp4").rename(sub / "results/overshoot/overshoot.avi")
+
+
+def _pdf_readmes(sub):
+    (sub / "README.txt").unlink()
+    _pdf(sub / "README.pdf", "Capstone project: feedforward plus PI control of the youBot; results in results/.")
+    (sub / "results/best/README.txt").unlink()
+    _pdf(sub / "results/best/README_best.pdf", "Best: feedforward + PI controller, gains Kp = 1.5 and Ki = 0.")
+
+
+def _variants(sub):
+    shutil.rmtree(sub / "results/overshoot")
+    for kp in ("kp=2.5", "kp=2.6"):
+        copy_folder("overshoot", sub / "results/overshoot" / kp)
+
+
+def _singular_semicolons(sub):
+    (sub / "results").rename(sub / "result")
+    f = sub / "result/newTask/youbot.csv"
+    f.write_bytes(f.read_bytes().replace(b",", b";").replace(b"\n", b"\r\n"))
+
+
+def _log_screenshot(sub):
+    (sub / "results/newTask/log.txt").unlink()
+    shutil.copy(sub / "results/newTask/Xerr.png", sub / "results/newTask/console log.png")
+
+
+def _no_readme_in_best(sub):
+    (sub / "results/best/README.txt").unlink()
+
+
+def _reference_beside(sub):
+    assert main(["reference", str(RESULTS / "best"), "--out", str(sub / "results/best/a_trajectory.csv")]) == 0
+
+
 ALL_PASS = {"files": PASS, "Scene 6 rules": PASS, "cube poses": PASS, "initial error": PASS, "physics": SKIP,
             "X_err": PASS, "README": PASS}
 
@@ -602,6 +649,14 @@ CORPUS = {
     "newTask README.docx": ([_docx_readme], {("newTask", "files"): WARN}),
     "best initial error too small": ([_initial_error_too_small], {("best", "initial error"): FAIL}),
     "overshoot X_err row 0 zeros, named error log": ([_xerr_row_zero], {}),
+    "Python: X_err .npy, plot png only": ([_python_npy], {}),
+    "MATLAB code, avi video": ([_matlab_avi], {}),
+    "README.pdf at the top and in best": ([_pdf_readmes], {}),
+    "overshoot split in two variants": ([_variants], {}),
+    "result/ singular, CSV with semicolons and CRLF": ([_singular_semicolons], {}),
+    "newTask log as a console screenshot": ([_log_screenshot], {("newTask", "files"): WARN}),
+    "best without its README": ([_no_readme_in_best], {("best", "files"): FAIL, ("best", "README"): FAIL}),
+    "a reference trajectory beside best's CSV": ([_reference_beside], {}),
 }
 
 

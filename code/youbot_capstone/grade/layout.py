@@ -368,7 +368,7 @@ def folder_files(folder: Path) -> FolderFiles:
             refs.append(f)
     if refs:
         ff.reference = refs[0]
-        ff.notes.append(f"{', '.join(r.name for r in refs)}: a reference trajectory (T_se rows), not the robot's CSV")
+        ff.info.append(f"{', '.join(r.name for r in refs)}: a reference trajectory (T_se rows), not the robot's CSV")
     if csvs:
         full = [f for f, t in csvs if t.columns == 13] or [f for f, _ in csvs]
         pick = _prefer([f for f in full if "err" not in f.name.lower()] or full,
