@@ -114,6 +114,16 @@ def test_unnamed_results_folders_get_their_roles_by_content(tmp_path):
     assert "run2 taken for overshoot by its content" in res.reason and fails(rep) == set()
 
 
+def test_one_results_folder_split_in_variants_is_graded_each(tmp_path, capsys):
+    for kp in ("kp=2.5", "kp=2.6"):
+        copy_folder("overshoot", tmp_path / "overshoot" / kp)
+    assert main(["grade", str(tmp_path / "overshoot"), "--no-physics", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out.splitlines()[-1])
+    assert [(f["name"], f["kind"]) for f in d["folders"]] == [("overshoot/kp=2.5", "overshoot"),
+                                                              ("overshoot/kp=2.6", "overshoot")]
+    assert "each graded: kp=2.5, kp=2.6" in d["notes"][0]
+
+
 # --- 2. file roles by content --------------------------------------------------------------------
 
 

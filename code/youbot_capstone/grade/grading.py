@@ -253,13 +253,19 @@ def _submission_items(layout: Layout) -> list[Item]:
     return items
 
 
+#: Folder names that say they hold something else than the three runs (an enhancement, a milestone).
+_OTHER_RUNS = ("milestone", "obstacle", "throw", "variant", "extra", "bonus", "enhanc", "old", "test", "debug",
+               "joint", "singular", "limit", "collision", "compar", "without", "no_")
+
+
 def roles_by_content(layout: Layout) -> None:
     """Give missing roles to unnamed folders of ``results/`` (``run1``, ``FF+PI``) by what they hold.
 
     A folder whose CSV takes the cube from and to other poses than the page's defaults (by more than
     ``POSE_NEAR``) is ``newTask``; of those that solve the default task, the one whose X_err
     overshoots most (at least ``OVERSHOOT_VISIBLE``) is ``overshoot`` and the least ``best``.  Each
-    assignment is said in the results item.
+    assignment is said in the results item.  Folders whose name says they hold something else
+    (``milestone1``, ``obstacles``, ``throw``, ``joint_limits`` ...: ``_OTHER_RUNS``) are left alone.
     """
     from .infer import DEFAULT_CUBE_GOAL, DEFAULT_CUBE_INITIAL, pose_distance
     from .items import OVERSHOOT_VISIBLE, POSE_NEAR
@@ -272,7 +278,7 @@ def roles_by_content(layout: Layout) -> None:
     found: list[tuple[str, Path, bool, float]] = []  # (name, folder, default task, overshoot)
     for name in layout.extra_results[:20]:
         folder = layout.results_folder / name
-        if not _has_robot_csv(folder):
+        if any(w in name.lower() for w in _OTHER_RUNS) or not _has_robot_csv(folder):
             continue
         ff = folder_files(folder)
         configs, _ = load_csv(ff)
@@ -323,8 +329,15 @@ def _grade_layout(layout: Layout, display: str, source: str, *, physics: bool,
                                             embed=embed, margins=margins, kind=n, engine=engine))
     else:
         items = []
-        folders = [grade_folder(layout.root, layout.root.name, layout.root.parent, physics=physics,
-                                tse_initial=tse_initial, embed=embed, margins=margins, engine=engine)]
+        kind = _kind(layout.root.name)
+        subs = layout.variants.get(layout.root.name)
+        if subs:
+            folders = [grade_folder(v, f"{layout.root.name}/{v.name}", layout.root.parent, physics=physics,
+                                    tse_initial=tse_initial, embed=embed, margins=margins, kind=kind, engine=engine)
+                       for v in subs]
+        else:
+            folders = [grade_folder(layout.root, layout.root.name, layout.root.parent, physics=physics,
+                                    tse_initial=tse_initial, embed=embed, margins=margins, engine=engine)]
     return Report(display, source, layout.kind, items, folders, physics, notes=list(layout.notes),
                   margins=margins, engine=engine)
 

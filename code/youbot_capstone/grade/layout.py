@@ -230,6 +230,14 @@ def find_layout(path: Path) -> Layout:
     if results is None:
         if _has_robot_csv(root):
             return Layout(root, "results folder", results={root.name: root}, notes=notes)
+        subs = [Path(e.path) for e in entries if _is_dir(e)][:50]
+        variants = [s for s in subs if _has_robot_csv(s)]
+        if variants:  # one results folder split into variants (overshoot/kp=2.5/, overshoot/kp=2.6/)
+            notes.append(f"{root.name}/ holds no CSV of its own but {len(variants)} folder"
+                         f"{'s' if len(variants) > 1 else ''} that do, each graded: "
+                         + ", ".join(v.name for v in variants))
+            return Layout(root, "results folder", results={root.name: root}, variants={root.name: variants},
+                          notes=notes)
         raise NotASubmission(f"{path}: not a submission (no results/ folder) and not a results folder "
                              f"(no Scene 6 CSV of 13 numbers a line)")
     layout = Layout(root, "submission", readme=_readme_in(root, entries), code=_code_in(root, entries, notes),

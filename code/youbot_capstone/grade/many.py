@@ -62,14 +62,23 @@ def _candidates(folder: Path) -> list[Path]:
 
 def is_class_folder(folder: Path) -> bool:
     """Whether ``folder`` holds several submissions rather than being one: two or more zips or
-    sub-folders, none of them named like a part of one submission (code, results, best ...)."""
-    from .layout import _is_results_name, role_of
+    sub-folders, none named like a part of one submission (code, results, best ...), the folder not
+    named for a role itself (``overshoot/`` holding ``kp=2.5/``, ``kp=2.6/`` is one results folder in
+    variants), and at least one a zip or a folder with a results folder or a role folder inside."""
+    from .layout import _entries, _is_dir, _is_results_name, _wrapped, role_of
 
     entries = _candidates(folder)
-    if len(entries) < 2:
+    if len(entries) < 2 or role_of(folder.name)[0] is not None:
         return False
-    return not any(_is_results_name(p.name) or p.name.lower() in ("code", "src") or role_of(p.name)[0]
-                   for p in entries)
+    if any(_is_results_name(p.name) or p.name.lower() in ("code", "src") or role_of(p.name)[0] for p in entries):
+        return False
+    for p in entries:
+        if p.suffix.lower() == ".zip":
+            return True
+        root = _wrapped(p, [])
+        if any(_is_dir(e) and (_is_results_name(e.name) or role_of(e.name)[0]) for e in _entries(root)):
+            return True
+    return False
 
 
 def grade_class(folder: str | Path, *, physics: bool = True, tse_initial: npt.ArrayLike | None = None,
