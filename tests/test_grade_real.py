@@ -161,6 +161,19 @@ def test_readme_variants_numpy_printed_xerr_and_a_log_screenshot(tmp_path):
     assert item(rep, "best", "X_err").verdict == PASS and fails(rep) == set()
 
 
+def test_tables_written_by_pandas_with_their_index(tmp_path):
+    t = copy_folder("best", tmp_path / "best")
+    E = read_table(t / "Xerr.csv").values
+    np.savetxt(t / "Xerr.csv", np.column_stack([np.arange(len(E)), E]), delimiter=",", header=",0,1,2,3,4,5",
+               comments="")
+    C = read_table(t / "youbot.csv").values
+    np.savetxt(t / "youbot.csv", np.column_stack([np.arange(len(C)), C]), delimiter=",")
+    rep = grade(t, physics=False)
+    assert item(rep, "best", "X_err").verdict == PASS and "row index (dropped)" in item(rep, "best", "X_err").reason
+    assert "a row index (pandas' to_csv?)" in item(rep, "best", "files").reason
+    assert item(rep, "best", "files").verdict == FAIL
+
+
 def test_an_unreadable_xerr_is_said_not_missing(tmp_path):
     t = copy_folder("best", tmp_path / "best")
     (t / "Xerr.csv").unlink()

@@ -166,7 +166,7 @@ def _has_robot_csv(folder: Path) -> bool:
             t = read_table(f)
         except TableError:
             continue
-        if t.columns == 13 and not is_reference(t.values):
+        if (t.columns == 13 and not is_reference(t.values)) or (t.columns == 14 and _is_index(t.values[:, 0])):
             return True
     return False
 
@@ -324,6 +324,11 @@ def classify(table: Table) -> str:
     return "other"
 
 
+def _is_index(col: np.ndarray) -> bool:
+    n = len(col)
+    return bool(np.array_equal(col, np.arange(n)) or np.array_equal(col, np.arange(1, n + 1)))
+
+
 def _prefer(paths: list[Path], words: tuple[str, ...]) -> Path | None:
     for p in paths:
         if any(w in p.name.lower() for w in words):
@@ -366,6 +371,10 @@ def folder_files(folder: Path) -> FolderFiles:
                 ff.found.setdefault(role, f"found {f.name}: not a numeric table ({why})")
             continue
         kind = classify(table)
+        if kind == "other" and table.columns == 14 and _is_index(table.values[:, 0]):
+            ff.found.setdefault("csv", f"found {f.name}: 14 numbers a line, the first a row index (pandas' "
+                                       "to_csv?): Scene 6 reads 13")
+            ff.unreadable[f.name] = "14 columns, the first a row index"
         if table.transposed:
             ff.info.append(f"{f.name}: one row per component, read turned round")
         if kind in ("csv", "csv12"):

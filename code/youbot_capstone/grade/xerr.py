@@ -78,6 +78,9 @@ def time_base(values: npt.ArrayLike, csv_lines: int | None) -> XerrSeries:
         raise ValueError(f"{m} row: an X_err log needs at least 2")
     if not np.all(np.isfinite(V)):
         raise ValueError("a value that is not a finite number")
+    index = ""
+    if c == 7 and (np.array_equal(V[:, 0], np.arange(m)) or np.array_equal(V[:, 0], np.arange(1, m + 1))):
+        V, c, index = V[:, 1:], 6, ", its first column a row index (dropped)"  # pandas' to_csv writes one
     if c == 7:
         t = V[:, 0].copy()
         with np.errstate(all="ignore"):
@@ -94,15 +97,15 @@ def time_base(values: npt.ArrayLike, csv_lines: int | None) -> XerrSeries:
     if c != 6:
         raise ValueError(f"{c} columns: expected 6 (ωx, ωy, ωz, vx, vy, vz) or 7 (time first)")
     if csv_lines is None or csv_lines < 2:
-        return XerrSeries(np.arange(m) * DT, V, "one row per 0.01 s (no CSV to compare with)", 1.0, notes)
+        return XerrSeries(np.arange(m) * DT, V, "one row per 0.01 s (no CSV to compare with)" + index, 1.0, notes)
     n = csv_lines
     k = max(1, round(m / n))
     if abs(m - k * n) <= k or abs(m - k * (n - 1)) <= k:
         source = "one row per CSV line" if k == 1 else f"{k} rows per CSV line (one per control step)"
-        return XerrSeries(np.arange(m) * DT / k, V, source, float(k), notes)
+        return XerrSeries(np.arange(m) * DT / k, V, source + index, float(k), notes)
     rate = (m - 1) / max(1, n - 1)
     notes.append(f"{m} rows for {n} CSV lines: rows spread evenly over the CSV's {(n - 1) * DT:.2f} s")
-    return XerrSeries(np.arange(m) / rate * DT, V, "spread over the CSV", float(rate), notes)
+    return XerrSeries(np.arange(m) / rate * DT, V, "spread over the CSV" + index, float(rate), notes)
 
 
 def _crossings(x: NDArray[np.float64], band: float) -> int:
