@@ -166,10 +166,11 @@ def test_tables_written_by_pandas_with_their_index(tmp_path):
     E = read_table(t / "Xerr.csv").values
     np.savetxt(t / "Xerr.csv", np.column_stack([np.arange(len(E)), E]), delimiter=",", header=",0,1,2,3,4,5",
                comments="")
+    rep = grade(t, physics=False)
+    assert item(rep, "best", "X_err").verdict == PASS and "row index (dropped)" in item(rep, "best", "X_err").reason
     C = read_table(t / "youbot.csv").values
     np.savetxt(t / "youbot.csv", np.column_stack([np.arange(len(C)), C]), delimiter=",")
     rep = grade(t, physics=False)
-    assert item(rep, "best", "X_err").verdict == PASS and "row index (dropped)" in item(rep, "best", "X_err").reason
     assert "a row index (pandas' to_csv?)" in item(rep, "best", "files").reason
     assert item(rep, "best", "files").verdict == FAIL
 
