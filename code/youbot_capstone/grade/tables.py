@@ -112,6 +112,9 @@ def read_table(path: str | Path, *, max_bytes: int = MAX_TABLE_BYTES) -> Table:
         if s.startswith(_COMMENT):
             comments += 1
             continue
+        if not rows and s.startswith((",", ";")):  # pandas' header: an empty first cell, the column names
+            header += 1
+            continue
         cells = [c for c in _SPLIT.split(s.strip(",; \t")) if c]
         try:
             row = [float(c) for c in cells]
