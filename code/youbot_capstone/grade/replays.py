@@ -111,7 +111,7 @@ def run_replays(jobs: Sequence[ReplayJob], *, workers: int = 1, client: Any = No
         except Exception as exc:  # noqa: BLE001 - a replay's failure is that folder's item, not the grade's
             return exc
 
-    if client is None and workers <= 1:
+    if client is None and (workers <= 1 or len(jobs) <= 1):
         for i, job in enumerate(jobs):
             if job.direction is not None and keep is not None and not keep(job, plain):
                 continue
