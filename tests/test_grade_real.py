@@ -20,7 +20,7 @@ from youbot_capstone.cli import main
 from youbot_capstone.csv_io import csv_text
 from youbot_capstone.grade import FAIL, PASS, SKIP, WARN, grade
 from youbot_capstone.grade.archive import ArchiveError, unpacked
-from youbot_capstone.grade.items import PhysicsPlan, physics_item
+from youbot_capstone.grade.physics_items import PhysicsPlan, physics_item
 from youbot_capstone.grade.readme import MAX_NUMBERS, find_pose, numbers
 from youbot_capstone.grade.tables import read_table
 from youbot_capstone.lie import se3_exp

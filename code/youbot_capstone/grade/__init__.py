@@ -12,7 +12,7 @@ input, so nothing from it is run, and a zip is unpacked with limits (``archive.p
 Modules: ``archive`` (safe unpacking), ``layout`` (layouts and which file plays which role, by
 content), ``tables`` (numeric tables as students write them), ``infer`` (cube poses and events from
 a CSV), ``xerr`` (time base and convergence figures), ``readme`` (README text and the poses it
-names), ``items`` (the rules), ``replays`` (the physics replays of a grade, run together),
+names), ``items`` (the rules), ``physics_items`` (the physics item), ``replays`` (the physics replays of a grade, run together),
 ``grading`` (the whole report), ``many`` (a folder of many submissions), ``report`` / ``svgplot``
 (text, JSON, HTML), ``cli``.  The rules and thresholds: docs/grading.md.
 """

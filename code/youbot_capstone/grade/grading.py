@@ -28,13 +28,10 @@ from .items import (
     Item,
     cube_poses_item,
     SKIP,
-    PhysicsPlan,
     files_item,
     initial_error_item,
     load_csv,
     load_xerr,
-    physics_item,
-    physics_plan,
     readme_item,
     scene6_item,
     worst,
@@ -50,6 +47,7 @@ from .layout import (
     folder_files,
     role_of,
 )
+from .physics_items import PhysicsPlan, physics_item, physics_plan
 from .xerr import XerrSeries
 
 __all__ = ["Report", "FolderReport", "grade", "GradeError", "EMBED_LIMIT"]
