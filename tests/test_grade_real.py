@@ -740,3 +740,13 @@ def test_the_synthetic_corpus_agrees_with_a_human_grader(corpus_reports):
     print(f"corpus: {agree}/{total} item verdicts agree with the human grader's")
     assert wrong == [], wrong
 
+
+
+def test_replays_on_a_dask_cluster(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    t = copy_folder("best", tmp_path / "best")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=":0") as c, \
+            distributed.Client(c) as client:
+        rep = grade(t, margins=False, client=client)
+    ph = item(rep, "best", "physics")
+    assert ph.verdict == PASS and ph.figures["replay_success"] is True, ph.reason
