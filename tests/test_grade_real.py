@@ -509,6 +509,8 @@ def test_an_end_record_that_understates_the_count_is_refused_before_parsing(tmp_
 def test_readme_work_is_bounded(tmp_path):
     many = " ".join(["1.5"] * 200_000)
     assert len(numbers(many)) <= MAX_NUMBERS
+    assert find_pose(numbers("goal (0, 1e400, -1) or (1e300 pi, -1, 0) and (0, -1, 0)"), (0, -1, 0))["values"] == [
+        0.0, -1.0, 0.0]  # numbers beyond any pose are dropped, never stitched over
     t = copy_folder("best", tmp_path / "best")
     (t / "README.pdf").write_bytes(b"%PDF-1.4\n" + b"(" * 300_000 + b"\nstream\n" + b"[" * 300_000)
     (t / "README.txt").unlink()

@@ -206,7 +206,14 @@ def numbers(text: str) -> list[tuple[float, bool, int, int]]:
             prev = "close"
         else:
             prev = "op"
-    return [(float(v), bool(a), w, p) for v, a, w, p in out]
+    kept: list[tuple[float, bool, int, int]] = []
+    shift = 0
+    for v, a, w, p in out:  # a number beyond any pose (1e400, 1e9·π) is dropped and splits its group
+        if not (math.isfinite(v) and abs(v) <= 1e6):
+            shift += 1
+            continue
+        kept.append((float(v), bool(a), w + shift, p + shift))
+    return kept
 
 
 def _minus_before(text: str, at: int) -> bool:
