@@ -352,7 +352,8 @@ def _fake_replay(dx, dy, yaw_deg=0.0, **kw):
     final = [gx + dy, gy - dx, gth]
     r = SimpleNamespace(cube_goal=list(DEFAULT_GOAL), cube_final=final, yaw_error_rad=math.radians(yaw_deg),
                         position_error_m=math.hypot(dx, dy), max_slip_m=0.001, grasped=True, wall_time_s=1.0,
-                        success=math.hypot(dx, dy) <= 0.02 and yaw_deg <= 10, reasons=kw.get("reasons", []))
+                        success=math.hypot(dx, dy) <= 0.02 and yaw_deg <= 10, lifted=True, held_at_end=False,
+                        resting_on_floor=kw.get("resting", True), settled=True, obstacle_contacts=[])
     r.to_dict = lambda: {"success": r.success}
     return r
 
@@ -374,7 +375,7 @@ def test_physics_tiers_from_the_cube_and_the_goal_outline(dx, dy, yaw, verdict):
 
 def test_a_cube_not_resting_fails_whatever_its_offset():
     plan = PhysicsPlan(SimpleNamespace(cube_initial=[1, 0, 0], cube_goal=list(DEFAULT_GOAL)), None, "x")
-    it = physics_item(plan, _fake_replay(0.001, 0.0, reasons=["the cube does not rest flat on the floor"]), None)
+    it = physics_item(plan, _fake_replay(0.001, 0.0, resting=False), None)
     assert it.verdict == FAIL
 
 

@@ -94,9 +94,14 @@ def physics_item(plan: PhysicsPlan, r: Any, probes: list[Any] | None) -> Item:
             f"{math.degrees(yaw):.1f}° from the goal ({1000 * off:.1f} mm along its axes)"
             + (f", slip {1000 * r.max_slip_m:.1f} mm" if r.grasped else "") + f" ({r.wall_time_s:.2f} s)"
             + f"; replay's own verdict: {'arrives' if r.success else 'misses'}")
-    placed = [w for w in r.reasons if "from the goal" not in w and "off the goal" not in w]
-    if placed:
-        return Item("physics", FAIL, f"{said}: " + "; ".join(placed), fig)
+    not_put = [why for bad, why in (
+        (not r.grasped, "the fingers never held the cube"), (r.grasped and not r.lifted, "the cube was never lifted"),
+        (r.held_at_end, "the gripper still holds the cube at the end"),
+        (not r.resting_on_floor, "the cube does not rest flat on the floor"),
+        (r.resting_on_floor and not r.settled, "the cube is still moving"),
+        (bool(getattr(r, "obstacle_contacts", [])), "the robot or the cube touched an obstacle")) if bad]
+    if not_put:
+        return Item("physics", FAIL, f"{said}: " + "; ".join(not_put), fig)
     if off <= ON_GOAL and yaw <= ON_GOAL_YAW:
         verdict, where = PASS, (f"on the goal (its centre inside the goal's {1000 * CUBE_SIZE:.0f} mm outline, "
                                 f"≤ {math.degrees(ON_GOAL_YAW):.0f}°)")
