@@ -20,7 +20,7 @@ from youbot_capstone.cli import main
 from youbot_capstone.csv_io import csv_text
 from youbot_capstone.grade import FAIL, PASS, SKIP, WARN, grade
 from youbot_capstone.grade.archive import ArchiveError, unpacked
-from youbot_capstone.grade.items import PhysicsPlan, physics_item
+from youbot_capstone.grade.physics_items import PhysicsPlan, physics_item
 from youbot_capstone.grade.readme import MAX_NUMBERS, find_pose, numbers
 from youbot_capstone.grade.tables import read_table
 from youbot_capstone.lie import se3_exp
@@ -104,6 +104,26 @@ def test_split_variants_are_each_graded(tmp_path):
     assert "2 variants" in top(rep, "results").reason
 
 
+def test_unnamed_results_folders_get_their_roles_by_content(tmp_path):
+    r = reproducer_1(tmp_path)
+    for old, new in (("best", "run1"), ("overshoot", "run2"), ("new_task", "run3")):
+        (r / "results" / old).rename(r / "results" / new)
+    rep = grade(r, physics=False)
+    res = top(rep, "results")
+    assert res.verdict == WARN and res.figures["mapped"] == {"best": "run1", "overshoot": "run2", "newTask": "run3"}
+    assert "run2 taken for overshoot by its content" in res.reason and fails(rep) == set()
+
+
+def test_one_results_folder_split_in_variants_is_graded_each(tmp_path, capsys):
+    for kp in ("kp=2.5", "kp=2.6"):
+        copy_folder("overshoot", tmp_path / "overshoot" / kp)
+    assert main(["grade", str(tmp_path / "overshoot"), "--no-physics", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out.splitlines()[-1])
+    assert [(f["name"], f["kind"]) for f in d["folders"]] == [("overshoot/kp=2.5", "overshoot"),
+                                                              ("overshoot/kp=2.6", "overshoot")]
+    assert "each graded: kp=2.5, kp=2.6" in d["notes"][0]
+
+
 # --- 2. file roles by content --------------------------------------------------------------------
 
 
@@ -139,6 +159,20 @@ def test_readme_variants_numpy_printed_xerr_and_a_log_screenshot(tmp_path):
     assert files.verdict == WARN and "the log is a screenshot (log.png)" in files.reason
     assert files.figures["plot"] != "log.png" and files.figures["README"] == "readMeBEST.txt"
     assert item(rep, "best", "X_err").verdict == PASS and fails(rep) == set()
+
+
+def test_tables_written_by_pandas_with_their_index(tmp_path):
+    t = copy_folder("best", tmp_path / "best")
+    E = read_table(t / "Xerr.csv").values
+    np.savetxt(t / "Xerr.csv", np.column_stack([np.arange(len(E)), E]), delimiter=",", header=",0,1,2,3,4,5",
+               comments="")
+    rep = grade(t, physics=False)
+    assert item(rep, "best", "X_err").verdict == PASS and "row index (dropped)" in item(rep, "best", "X_err").reason
+    C = read_table(t / "youbot.csv").values
+    np.savetxt(t / "youbot.csv", np.column_stack([np.arange(len(C)), C]), delimiter=",")
+    rep = grade(t, physics=False)
+    assert "a row index (pandas' to_csv?)" in item(rep, "best", "files").reason
+    assert item(rep, "best", "files").verdict == FAIL
 
 
 def test_an_unreadable_xerr_is_said_not_missing(tmp_path):
@@ -318,7 +352,8 @@ def _fake_replay(dx, dy, yaw_deg=0.0, **kw):
     final = [gx + dy, gy - dx, gth]
     r = SimpleNamespace(cube_goal=list(DEFAULT_GOAL), cube_final=final, yaw_error_rad=math.radians(yaw_deg),
                         position_error_m=math.hypot(dx, dy), max_slip_m=0.001, grasped=True, wall_time_s=1.0,
-                        success=math.hypot(dx, dy) <= 0.02 and yaw_deg <= 10, reasons=kw.get("reasons", []))
+                        success=math.hypot(dx, dy) <= 0.02 and yaw_deg <= 10, lifted=True, held_at_end=False,
+                        resting_on_floor=kw.get("resting", True), settled=True, obstacle_contacts=[])
     r.to_dict = lambda: {"success": r.success}
     return r
 
@@ -340,7 +375,7 @@ def test_physics_tiers_from_the_cube_and_the_goal_outline(dx, dy, yaw, verdict):
 
 def test_a_cube_not_resting_fails_whatever_its_offset():
     plan = PhysicsPlan(SimpleNamespace(cube_initial=[1, 0, 0], cube_goal=list(DEFAULT_GOAL)), None, "x")
-    it = physics_item(plan, _fake_replay(0.001, 0.0, reasons=["the cube does not rest flat on the floor"]), None)
+    it = physics_item(plan, _fake_replay(0.001, 0.0, resting=False), None)
     assert it.verdict == FAIL
 
 
@@ -475,6 +510,8 @@ def test_an_end_record_that_understates_the_count_is_refused_before_parsing(tmp_
 def test_readme_work_is_bounded(tmp_path):
     many = " ".join(["1.5"] * 200_000)
     assert len(numbers(many)) <= MAX_NUMBERS
+    assert find_pose(numbers("goal (0, 1e400, -1) or (1e300 pi, -1, 0) and (0, -1, 0)"), (0, -1, 0))["values"] == [
+        0.0, -1.0, 0.0]  # numbers beyond any pose are dropped, never stitched over
     t = copy_folder("best", tmp_path / "best")
     (t / "README.pdf").write_bytes(b"%PDF-1.4\n" + b"(" * 300_000 + b"\nstream\n" + b"[" * 300_000)
     (t / "README.txt").unlink()
@@ -570,6 +607,53 @@ def _xerr_row_zero(sub):
     f.rename(f.with_name("error log.csv"))
 
 
+def _python_npy(sub):
+    f = sub / "results/best"
+    np.save(f / "Xerr.npy", read_table(f / "Xerr.csv").values)
+    (f / "Xerr.csv").unlink()
+    (f / "Xerr.pdf").unlink()
+
+
+def _matlab_avi(sub):
+    for p in (sub / "code").iterdir():
+        p.unlink()
+    (sub / "code/runscript.m").write_text("% runscript: calls the capstone\nX = TrajectoryGenerator(Tse, Tsc);\n")
+    (sub / "code/NextState.m").write_text("function q = NextState(q, u, dt, wmax)\nend\n")
+    (sub / "results/overshoot/youbot.mp4").rename(sub / "results/overshoot/overshoot.avi")
+
+
+def _pdf_readmes(sub):
+    (sub / "README.txt").unlink()
+    _pdf(sub / "README.pdf", "Capstone project: feedforward plus PI control of the youBot; results in results/.")
+    (sub / "results/best/README.txt").unlink()
+    _pdf(sub / "results/best/README_best.pdf", "Best: feedforward + PI controller, gains Kp = 1.5 and Ki = 0.")
+
+
+def _variants(sub):
+    shutil.rmtree(sub / "results/overshoot")
+    for kp in ("kp=2.5", "kp=2.6"):
+        copy_folder("overshoot", sub / "results/overshoot" / kp)
+
+
+def _singular_semicolons(sub):
+    (sub / "results").rename(sub / "result")
+    f = sub / "result/newTask/youbot.csv"
+    f.write_bytes(f.read_bytes().replace(b",", b";").replace(b"\n", b"\r\n"))
+
+
+def _log_screenshot(sub):
+    (sub / "results/newTask/log.txt").unlink()
+    shutil.copy(sub / "results/newTask/Xerr.png", sub / "results/newTask/console log.png")
+
+
+def _no_readme_in_best(sub):
+    (sub / "results/best/README.txt").unlink()
+
+
+def _reference_beside(sub):
+    assert main(["reference", str(RESULTS / "best"), "--out", str(sub / "results/best/a_trajectory.csv")]) == 0
+
+
 ALL_PASS = {"files": PASS, "Scene 6 rules": PASS, "cube poses": PASS, "initial error": PASS, "physics": SKIP,
             "X_err": PASS, "README": PASS}
 
@@ -592,6 +676,14 @@ CORPUS = {
     "newTask README.docx": ([_docx_readme], {("newTask", "files"): WARN}),
     "best initial error too small": ([_initial_error_too_small], {("best", "initial error"): FAIL}),
     "overshoot X_err row 0 zeros, named error log": ([_xerr_row_zero], {}),
+    "Python: X_err .npy, plot png only": ([_python_npy], {}),
+    "MATLAB code, avi video": ([_matlab_avi], {}),
+    "README.pdf at the top and in best": ([_pdf_readmes], {}),
+    "overshoot split in two variants": ([_variants], {}),
+    "result/ singular, CSV with semicolons and CRLF": ([_singular_semicolons], {}),
+    "newTask log as a console screenshot": ([_log_screenshot], {("newTask", "files"): WARN}),
+    "best without its README": ([_no_readme_in_best], {("best", "files"): FAIL, ("best", "README"): FAIL}),
+    "a reference trajectory beside best's CSV": ([_reference_beside], {}),
 }
 
 
@@ -651,3 +743,13 @@ def test_the_synthetic_corpus_agrees_with_a_human_grader(corpus_reports):
     print(f"corpus: {agree}/{total} item verdicts agree with the human grader's")
     assert wrong == [], wrong
 
+
+
+def test_replays_on_a_dask_cluster(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    t = copy_folder("best", tmp_path / "best")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=":0") as c, \
+            distributed.Client(c) as client:
+        rep = grade(t, margins=False, client=client)
+    ph = item(rep, "best", "physics")
+    assert ph.verdict == PASS and ph.figures["replay_success"] is True, ph.reason

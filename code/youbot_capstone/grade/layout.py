@@ -166,7 +166,7 @@ def _has_robot_csv(folder: Path) -> bool:
             t = read_table(f)
         except TableError:
             continue
-        if t.columns == 13 and not is_reference(t.values):
+        if (t.columns == 13 and not is_reference(t.values)) or (t.columns == 14 and _is_index(t.values[:, 0])):
             return True
     return False
 
@@ -230,6 +230,14 @@ def find_layout(path: Path) -> Layout:
     if results is None:
         if _has_robot_csv(root):
             return Layout(root, "results folder", results={root.name: root}, notes=notes)
+        subs = [Path(e.path) for e in entries if _is_dir(e)][:50]
+        variants = [s for s in subs if _has_robot_csv(s)]
+        if variants:  # one results folder split into variants (overshoot/kp=2.5/, overshoot/kp=2.6/)
+            notes.append(f"{root.name}/ holds no CSV of its own but {len(variants)} folder"
+                         f"{'s' if len(variants) > 1 else ''} that do, each graded: "
+                         + ", ".join(v.name for v in variants))
+            return Layout(root, "results folder", results={root.name: root}, variants={root.name: variants},
+                          notes=notes)
         raise NotASubmission(f"{path}: not a submission (no results/ folder) and not a results folder "
                              f"(no Scene 6 CSV of 13 numbers a line)")
     layout = Layout(root, "submission", readme=_readme_in(root, entries), code=_code_in(root, entries, notes),
@@ -316,6 +324,11 @@ def classify(table: Table) -> str:
     return "other"
 
 
+def _is_index(col: np.ndarray) -> bool:
+    n = len(col)
+    return bool(np.array_equal(col, np.arange(n)) or np.array_equal(col, np.arange(1, n + 1)))
+
+
 def _prefer(paths: list[Path], words: tuple[str, ...]) -> Path | None:
     for p in paths:
         if any(w in p.name.lower() for w in words):
@@ -358,6 +371,10 @@ def folder_files(folder: Path) -> FolderFiles:
                 ff.found.setdefault(role, f"found {f.name}: not a numeric table ({why})")
             continue
         kind = classify(table)
+        if kind == "other" and table.columns == 14 and _is_index(table.values[:, 0]):
+            ff.found.setdefault("csv", f"found {f.name}: 14 numbers a line, the first a row index (pandas' "
+                                       "to_csv?): Scene 6 reads 13")
+            ff.unreadable[f.name] = "14 columns, the first a row index"
         if table.transposed:
             ff.info.append(f"{f.name}: one row per component, read turned round")
         if kind in ("csv", "csv12"):
@@ -368,7 +385,7 @@ def folder_files(folder: Path) -> FolderFiles:
             refs.append(f)
     if refs:
         ff.reference = refs[0]
-        ff.notes.append(f"{', '.join(r.name for r in refs)}: a reference trajectory (T_se rows), not the robot's CSV")
+        ff.info.append(f"{', '.join(r.name for r in refs)}: a reference trajectory (T_se rows), not the robot's CSV")
     if csvs:
         full = [f for f, t in csvs if t.columns == 13] or [f for f, _ in csvs]
         pick = _prefer([f for f in full if "err" not in f.name.lower()] or full,
