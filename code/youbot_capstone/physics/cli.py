@@ -1,7 +1,8 @@
 """Command-line glue for ``youbot-capstone replay``: arguments, then replay (and render) one CSV.
 
 Importing this module does not import MuJoCo, so the main CLI can always offer the subcommand; a
-missing MuJoCo (or pybullet, with ``--engine bullet``) is reported by ``run_replay`` as one line and exit status 2.
+missing MuJoCo (or pybullet, with ``--engine bullet``, or libode, with ``--engine ode``) is reported by
+``run_replay`` as one line and exit status 2.
 
 Example::
 
