@@ -13,6 +13,7 @@ from __future__ import annotations
 import faulthandler
 import os
 import pickle
+import signal
 import struct
 import sys
 from collections.abc import Callable
@@ -114,6 +115,9 @@ def call_in_child(fn: Callable[..., T], *args: Any, **kwargs: Any) -> T:
     os.close(write_end)
     try:
         data = _read_all(read_end)
+    except BaseException:  # interrupted here (Ctrl-C): the child is not left running
+        os.kill(pid, signal.SIGKILL)
+        raise
     finally:
         os.close(read_end)
         _, wait_status = os.waitpid(pid, 0)
