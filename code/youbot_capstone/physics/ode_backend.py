@@ -90,6 +90,7 @@ class OdeParameters:
     stop_cfm: float = 1e-5  #: slider stop CFM (CoppeliaSim's joint default)
     fudge_factor: float = 1.0  #: slider motor fudge factor (CoppeliaSim's joint default; ODE's too)
     seed: int = 0  #: QuickStep's random constraint order, seeded per scene
+    auto_disable: bool = False  #: ODE puts resting bodies to sleep (CoppeliaSim: on, 10 samples averaged)
 
     @property
     def finger_speed(self) -> float:
@@ -145,6 +146,9 @@ class OdeBackend:
         lib.dWorldSetQuickStepNumIterations(w, p.iterations)
         lib.dWorldSetContactSurfaceLayer(w, p.surface_layer)
         lib.dWorldSetMaxAngularSpeed(w, p.max_angular_speed)
+        if p.auto_disable:
+            lib.dWorldSetAutoDisableFlag(w, 1)
+            lib.dWorldSetAutoDisableAverageSamplesCount(w, 10)
         self._world_step = lib.dWorldQuickStep if p.quickstep else lib.dWorldStep
         self.group = lib.dJointGroupCreate(0)
         self._geoms: list[Any] = []  # the boxes (cube, left pad, right pad)

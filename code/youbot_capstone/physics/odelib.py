@@ -101,6 +101,8 @@ _PROTOTYPES: dict[str, tuple[Any, tuple[Any, ...]]] = {
     "dWorldSetQuickStepNumIterations": (None, (_P, _I)),
     "dWorldSetContactSurfaceLayer": (None, (_P, _R)),
     "dWorldSetMaxAngularSpeed": (None, (_P, _R)),
+    "dWorldSetAutoDisableFlag": (None, (_P, _I)),
+    "dWorldSetAutoDisableAverageSamplesCount": (None, (_P, _U)),
     "dWorldQuickStep": (_I, (_P, _R)),
     "dWorldStep": (_I, (_P, _R)),
     "dBodyCreate": (_P, (_P,)),
