@@ -416,10 +416,11 @@ def test_synthetic_fingers_press_2mm_into_the_floor_while_closing(floor_creep, c
     np.testing.assert_allclose(speed, 0.01, rtol=1e-9)  # the chassis creeps 1 cm/s more through the close
 
 
-@pytest.mark.parametrize("engine", ["mujoco", "bullet", "ode"])
-def test_fingers_in_the_floor_with_a_creeping_chassis_carry_the_cube_in_every_engine(engine, task, floor_creep):
+@pytest.mark.parametrize(("engine", "timestep"), [("mujoco", None), ("bullet", None), ("ode", 0.005), ("ode", 0.01)])
+def test_fingers_in_the_floor_with_a_creeping_chassis_carry_the_cube_in_every_engine(engine, timestep, task,
+                                                                                     floor_creep):
     need(engine)
-    r = replay(task, floor_creep, engine=engine)
+    r = replay(task, floor_creep, engine=engine, timestep=timestep)
     assert r.success, r.reasons
     assert r.lifted and r.max_slip_m < 0.005 and r.position_error_m < 0.01
     assert r.finger_floor_contact_s > 0.6  # the pads did drag through the floor
@@ -437,8 +438,9 @@ def test_bullet_drops_that_cube_with_friction_anchors_on_the_pads_floor_contacts
     assert any("from the goal" in reason for reason in r.reasons)
 
 
-@pytest.mark.parametrize(("engine", "arrives"), [("mujoco", True), ("ode", True), ("bullet", False)])
-def test_a_cube_twisted_across_the_fingers(engine, arrives, task, configs):
+@pytest.mark.parametrize(("engine", "timestep", "arrives"),
+                         [("mujoco", None, True), ("ode", 0.005, True), ("ode", 0.01, True), ("bullet", None, False)])
+def test_a_cube_twisted_across_the_fingers(engine, timestep, arrives, task, configs):
     # The cube 17.5° off the gripper's yaw: the fingers first touch it 62.7 mm apart, across two
     # corners.  MuJoCo's and ODE's contacts let the corners creep and the cube turns square in the
     # grasp; Bullet's rigid Coulomb contacts hold it by the corners (μ 1 > tan 27.5°, the corners'
@@ -447,7 +449,7 @@ def test_a_cube_twisted_across_the_fingers(engine, arrives, task, configs):
     twist = math.radians(17.5)
     assert 50.0 * (math.cos(twist) + math.sin(twist)) == pytest.approx(62.7, abs=0.05)  # [mm] first touch
     twisted = task.with_changes(cube_initial=task.cube_initial + np.array([0.0, 0.0, twist]))
-    r = replay(twisted, configs, engine=engine)
+    r = replay(twisted, configs, engine=engine, timestep=timestep)
     assert r.success is arrives, r.reasons
     assert r.lifted and r.position_error_m < 0.01
     if arrives:
