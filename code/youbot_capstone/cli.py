@@ -262,7 +262,7 @@ cube and the floor; every other joint follows the CSV exactly) and say where the
 cube starts at TASK's cube.initial; success means it rests on the floor within 2 cm and 10° of
 cube.goal.  --video renders the replay to an MP4 (offscreen; set MUJOCO_GL=egl on a headless machine).
 --engine bullet replays in PyBullet instead (a second, independently built model), --engine ode in
-the Open Dynamics Engine, the engine Scene 6 runs, with CoppeliaSim's ODE defaults (a 5 ms step;
+the Open Dynamics Engine, Scene 6's default engine, with CoppeliaSim's ODE defaults (a 5 ms step;
 --timestep 0.01 is Scene 6's simulation step); --margins also finds how far the cube's start may
 move, and the friction drop, before the cube no longer arrives.  docs/engines.md compares the three.
 

@@ -7,7 +7,7 @@ physics did: where the cube ended, whether it was lifted and held without slippi
   ``ReplayResult``, the ``Backend`` interface and the ``ENGINES`` registry
 * ``mujoco_backend`` — ``MujocoBackend``: the MuJoCo scene stepped and read for ``core``
 * ``bullet``         — ``BulletBackend``, ``BulletParameters``: the second engine (PyBullet, ``.[bullet]``)
-* ``ode_backend``    — ``OdeBackend``, ``OdeParameters``: the third, Scene 6's own engine with CoppeliaSim's
+* ``ode_backend``    — ``OdeBackend``, ``OdeParameters``: the third, Scene 6's default engine with CoppeliaSim's
   ODE defaults (the system's libode: ``apt-get install libode8`` or ``brew install ode``)
 * ``odelib``         — the ctypes layer over libode that ``ode_backend`` calls
 * ``isolate``        — ``call_in_child``: an engine that may end its process (ODE) runs in a child

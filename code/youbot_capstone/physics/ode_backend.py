@@ -1,4 +1,4 @@
-"""The ODE stand-in for CoppeliaSim Scene 6: the engine Scene 6 itself runs, with CoppeliaSim's ODE defaults.
+"""The ODE stand-in for CoppeliaSim Scene 6: Scene 6's default engine, with CoppeliaSim's ODE defaults.
 
 Built from the same sources as the other two scenes (``youbot.py``'s constants, the finger, cube and
 floor geometry of ``scene.py``), with the same Scene 6 semantics, through ``odelib`` (the project's
