@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-__all__ = ["add_grade_arguments", "run_grade", "GRADE_HELP", "parse_tse"]
+__all__ = ["add_grade_arguments", "run_grade", "GRADE_HELP", "parse_tse", "default_jobs"]
 
 EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
 
@@ -63,7 +63,7 @@ def add_grade_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPar
     parser.add_argument("--engine", default="mujoco", metavar="ENGINE",
                         help="the physics engine that judges (default mujoco; others as replay --engine offers)")
     parser.add_argument("--jobs", "-j", type=int, default=None, metavar="J",
-                        help="run the replays in J local processes (default: the CPU count, at most 4)")
+                        help="run the replays in J local processes (default: the idle CPUs, 1 to 4)")
     parser.add_argument("--scheduler", metavar="ADDRESS", default=None,
                         help="run the replays on the Dask cluster at ADDRESS (tcp://host:port), as sweep does")
     parser.add_argument("--tse-initial", metavar="NUMBER", nargs="+", default=None,
@@ -107,10 +107,23 @@ def parse_tse(tokens: list[str]) -> Any:
     return T
 
 
-def run_grade(args: argparse.Namespace) -> int:
-    """Grade ``args.path`` and print the report; 0 no FAIL, 1 a FAIL, 2 bad input (one line)."""
+def default_jobs() -> int:
+    """Processes for the replays: the idle CPUs (the CPU count less the load average), 1 to 4.
+
+    A replay takes a fraction of a second; on cores other work already keeps busy, more processes
+    only share them (and pay their start), so a loaded machine gets one.
+    """
     import os
 
+    try:
+        load = os.getloadavg()[0]
+    except OSError:
+        load = 0.0
+    return max(1, min(4, (os.cpu_count() or 1) - int(load + 0.5)))
+
+
+def run_grade(args: argparse.Namespace) -> int:
+    """Grade ``args.path`` and print the report; 0 no FAIL, 1 a FAIL, 2 bad input (one line)."""
     from .grading import GradeError
 
     as_json = bool(getattr(args, "json", False))
@@ -124,7 +137,7 @@ def run_grade(args: argparse.Namespace) -> int:
     if jobs is not None and not 1 <= jobs <= 256:
         return _fail(f"--jobs: must be 1 to 256, got {jobs}", as_json)
     if jobs is None:
-        jobs = max(1, min(4, os.cpu_count() or 1))
+        jobs = default_jobs()
     engine = getattr(args, "engine", "mujoco") or "mujoco"
     if not args.no_physics:
         from ..physics.core import ENGINES
