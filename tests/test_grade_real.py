@@ -320,6 +320,14 @@ def test_a_pose_triple_never_spans_two_poses():
     assert find_pose(numbers(stitched), (0.0, -1.5, 0.0)) is None
 
 
+def test_a_top_readme_that_cannot_be_read_is_read_by_hand(tmp_path):
+    r = reproducer_1(tmp_path)
+    (r / "README.txt").unlink()
+    (r / "README.pdf").write_bytes(b"%PDF-1.4\n" + bytes(range(256)) * 20)
+    t = top(grade(r, physics=False), "README")
+    assert t.verdict == WARN and "read it by hand" in t.reason
+
+
 def test_the_repository_s_own_readme_md_is_a_readme(tmp_path):
     r = reproducer_1(tmp_path)
     (r / "README.txt").unlink()

@@ -213,8 +213,16 @@ def _submission_items(layout: Layout) -> list[Item]:
         if size == 0:
             items.append(Item("README", FAIL, f"{r.name} is empty", {"file": r.name}))
         elif size > 0 and r.suffix.lower() in README_AS_ASKED:
+            from .readme import mostly_words, readme_text
+
             note = "" if r.suffix.lower() in (".txt", ".pdf") else " (plain text, read as README.txt)"
-            items.append(Item("README", PASS, f"{r.name} ({size:,} bytes){note}", {"file": r.name}))
+            text = readme_text(r)
+            if text.problem or not mostly_words(text):
+                why = text.problem or "its text is not mostly words"
+                items.append(Item("README", WARN, f"{r.name} ({size:,} bytes): {why}: read it by hand",
+                                  {"file": r.name, "readable": False}))
+            else:
+                items.append(Item("README", PASS, f"{r.name} ({size:,} bytes){note}", {"file": r.name}))
         elif size > 0:
             items.append(Item("README", WARN, f"{r.name}: the page asks for README.txt or README.pdf "
                               "(read it by hand)", {"file": r.name}))
