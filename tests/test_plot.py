@@ -236,3 +236,133 @@ def test_the_environment_turns_the_plot_process_off(monkeypatch, value):
     monkeypatch.setattr(sys, "platform", "linux")
     monkeypatch.setenv(ENV, value)
     assert PlotProcess.start() is None
+
+
+# --- the committed figures, re-drawn and looked at --------------------------------------------------
+
+
+def _pixels(data: bytes) -> np.ndarray:
+    return np.asarray(Image.open(io.BytesIO(data)).convert("RGB")).astype(int)
+
+
+def _looks_like(drawn: bytes, committed_path) -> None:
+    """The re-drawn PNG is not blank and is the committed one (same size; pixels within a few levels,
+    so a matplotlib release that moves antialiasing does not fail it, a changed figure does)."""
+    new, old = _pixels(drawn), _pixels(committed_path.read_bytes())
+    assert new.std() > 20 and (new < 128).mean() > 0.005, "blank"
+    assert new.shape == old.shape, (new.shape, old.shape)
+    diff = np.abs(new - old).max(axis=2)
+    assert (diff > 64).mean() < 0.002, f"{committed_path}: {(diff > 64).mean():.2%} of the pixels differ"
+
+
+def _inside(lo: float, hi: float, view: tuple[float, float]) -> bool:
+    a, b = sorted(view)
+    return a <= lo and hi <= b
+
+
+@pytest.mark.parametrize("name", ["best", "overshoot", "newTask", "throw", "obstacles"])
+def test_committed_error_plot_is_what_the_run_draws_and_shows_every_value(name):
+    if name == "obstacles":
+        pytest.importorskip("ompl")
+    from youbot_capstone.check import check_csv
+    from youbot_capstone.simulation import simulate
+    from youbot_capstone.task import load_task
+
+    folder = RESULTS / name
+    task = load_task(folder)
+    result = simulate(task)
+    files = outputs.render_outputs(result, check_csv(task, result.configs), command="run", folder=f"results/{name}")
+    _looks_like(files["Xerr.png"], folder / "Xerr.png")
+    fig = plot.error_plot(result, f"results/{name}")
+    assert len(fig.axes) == 3
+    E = result.xerr
+    norm = np.linalg.norm(E, axis=1)
+    assert _inside(E[:, :3].min(), E[:, :3].max(), fig.axes[0].get_ylim())
+    assert _inside(E[:, 3:].min(), E[:, 3:].max(), fig.axes[1].get_ylim())
+    assert _inside(norm.min(), norm.max(), fig.axes[2].get_ylim())  # every phase, however small
+    assert _inside(result.times[0], result.times[-1], fig.axes[2].get_xlim())
+
+
+def test_log_limits_hold_every_positive_value_and_an_all_zero_series():
+    assert plot.log_limits([1.0, 3e-11, 1e-4]) == (1e-11, 3.0)
+    lo, hi = plot.log_limits([0.0, 2e-14, 0.5])
+    assert lo <= 2e-14 and hi >= 0.5
+    assert plot.log_limits([0.0, 0.0]) == (plot.LOG_FLOOR, 1.0)
+
+
+@pytest.fixture(scope="module")
+def variants():
+    import runpy
+
+    from youbot_capstone.simulation import simulate
+    from youbot_capstone.task import load_task
+
+    module = runpy.run_path(str(RESULTS.parent / "code" / "run_variants.py"), run_name="variants")
+    results = [simulate(load_task(RESULTS / "variants" / folder)) for folder, *_ in module["VARIANTS"]]
+    fig = module["variants_figure"](results, [name for _, name, *_ in module["VARIANTS"]])
+    return module, results, fig
+
+
+def test_committed_variants_figure_is_what_the_runscript_draws(variants):
+    _, _, fig = variants
+    _looks_like(plot.figure_bytes(fig, "png"), RESULTS / "variants" / "Xerr_variants.png")
+
+
+def test_variants_figure_one_colour_a_controller_neutral_marks_legend_outside_nothing_clipped(variants):
+    from matplotlib.colors import to_rgb
+
+    module, results, fig = variants
+    assert len(fig.axes) == 1
+    ax = fig.axes[0]
+    curves = ax.get_lines()[: len(results)]
+    colours = [to_rgb(c.get_color()) for c in curves]
+    assert len(set(colours)) == len(results)  # one colour a controller
+    marks = [line for line in ax.get_lines()[len(results):]]
+    assert marks and all(to_rgb(m.get_color()) not in colours for m in marks)  # neutral event marks
+    for line, result in zip(curves, results):  # every curve inside the view (its first value, if 0, excepted)
+        y = np.asarray(line.get_ydata())
+        assert _inside(y.min(), y.max(), ax.get_ylim()), line.get_label()
+        assert len(y) >= len(result.times) - 1
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    renderer = canvas.get_renderer()
+    legend = ax.get_legend().get_window_extent(renderer)
+    axes_box = ax.get_window_extent(renderer)
+    assert legend.x0 >= axes_box.x1  # outside the curves
+    figure_box = fig.bbox
+    for artist in [ax.get_legend(), ax.title, ax.xaxis.label, ax.yaxis.label, fig._suptitle]:
+        box = artist.get_window_extent(renderer)
+        assert figure_box.x0 <= box.x0 and box.x1 <= figure_box.x1 and box.y1 <= figure_box.y1, artist
+
+
+def test_committed_top_view_is_what_the_runscript_draws(tmp_path):
+    pytest.importorskip("ompl")
+    import runpy
+
+    from youbot_capstone.csv_io import read_csv
+    from youbot_capstone.obstacles.figure import top_view_figure
+    from youbot_capstone.planning import plan_task
+    from youbot_capstone.task import load_task
+
+    module = runpy.run_path(str(RESULTS.parent / "code" / "run_obstacles.py"), run_name="obstacles")
+    shutil.copy(RESULTS / "obstacles" / "youbot.csv", tmp_path / "youbot.csv")
+    path = module["write_top_view"](RESULTS / "obstacles", tmp_path)
+    _looks_like(path.read_bytes(), RESULTS / "obstacles" / "top_view.png")
+    task = load_task(RESULTS / "obstacles")
+    configs = read_csv(RESULTS / "obstacles" / "youbot.csv")
+    fig = top_view_figure(task, configs, plan_task(task))
+    assert len(fig.axes) == 1
+    ax = fig.axes[0]
+    assert _inside(configs[:, 1].min(), configs[:, 1].max(), ax.get_xlim())
+    assert _inside(configs[:, 2].min(), configs[:, 2].max(), ax.get_ylim())
+    texts = [t.get_text() for t in ax.texts]
+    assert all(f"obstacle {i + 1}" in "\n".join(texts) for i in range(len(task.obstacles)))  # words, not codes
+    assert not any(t.strip().replace("/", "").isdigit() for t in texts)
+    legend = fig.legends[0]
+    # every legend entry has the colour it has in the drawing: the outlines grey, the planned paths theirs
+    drawn = {to for to in (p.get_edgecolor()[:3] for p in ax.patches)}
+    for handle, text in zip(legend.legend_handles, legend.get_texts()):
+        if "outline" in text.get_text():
+            assert tuple(handle.get_edgecolor()[:3]) in drawn

@@ -140,3 +140,94 @@ def test_an_error_while_frames_stream_leaves_no_file_and_no_shared_memory(tmp_pa
     assert list(tmp_path.iterdir()) == [] and len(created) == 1
     with pytest.raises(FileNotFoundError):
         shared_memory.SharedMemory(name=created[0]).close()  # unlinked
+
+
+# --- what a viewer sees: the framing, the captions, the overlay ---------------------------------------
+
+
+def test_phases_name_the_segments_from_the_gripper_column():
+    from youbot_capstone.physics.video import phases
+
+    g = [0] * 100 + [1] * 200 + [0] * 100
+    got = phases(g)
+    assert got[0] == ("segments 1-2: to the cube", "open")
+    assert got[100] == ("segment 3: grasping the cube", "closing") and got[162][1] == "closing"
+    assert got[163] == ("segments 4-6: carrying the cube to the goal", "closed")
+    assert got[300] == ("segment 7: letting go of the cube", "opening")
+    assert got[363] == ("segment 8: backing away", "open")
+    assert phases(g, throw=True)[300][0] == "released: the cube in flight"
+    assert {p for p, _ in phases([0] * 50)} == {"segments 1-2: to the cube"}  # never closes
+
+
+def test_framing_keeps_every_point_inside_the_frame_it_renders(scene):
+    """The cube, the gripper and the goal of a moving film, through the renderer's own camera: all
+    inside the frame, off its edges and below the caption band."""
+    from youbot_capstone.physics import video
+
+    model, _ = scene
+    rng = np.random.default_rng(3)
+    walk = np.cumsum(rng.normal(0, 0.02, (60, 2, 3)), axis=0) + [[1.0, 0.0, 0.025], [0.5, -0.2, 0.4]]
+    goal = np.broadcast_to([0.0, -1.0, 0.0], (60, 1, 3))
+    points = np.concatenate([walk, goal], axis=1)
+    lookat, distance = video.framing(points, 25)
+    assert np.all(distance >= video.FRAMING_MIN_DISTANCE - 1e-9)
+    renderer = FrameRenderer(model, 640, 480, camera=(video.CAMERA_AZIMUTH, video.CAMERA_ELEVATION))
+    try:
+        qpos = np.array(MujocoBackend(default_task()).data.qpos)
+        for k in range(0, 60, 7):
+            renderer.render(qpos, lookat[k], float(distance[k]))
+            px = video._projector(renderer)(points[k])
+            assert px is not None
+            assert np.all((px[:, 0] > 20) & (px[:, 0] < 620)), (k, px)
+            assert np.all((px[:, 1] > video.BAND) & (px[:, 1] < 470)), (k, px)
+    finally:
+        renderer.close()
+
+
+def _colour_share(frame: np.ndarray, rgb, tol: int = 40) -> float:
+    return float(np.mean(np.all(np.abs(frame.astype(int) - rgb) <= tol, axis=2)))
+
+
+def test_the_video_says_where_it_is_and_how_it_ended(tmp_path):
+    """A short film: the caption band on every frame, the goal ringed in green from the first frame,
+    the verdict box over its last seconds (here: the whole of it), and the still is a frame of it."""
+    iio = pytest.importorskip("imageio.v2")
+    pytest.importorskip("imageio_ffmpeg")
+    from youbot_capstone.physics import video
+
+    task = default_task()
+    configs = simulate(task).configs[:60]
+    path, still = tmp_path / "v.mp4", tmp_path / "still.png"
+    result = video.render_video(task, configs, path, progress=False, still=(0.0, still))
+    reader = iio.get_reader(str(path))
+    frames = [reader.get_data(k) for k in range(reader.count_frames())]
+    reader.close()
+    assert len(frames) == 15
+    for frame in (frames[0], frames[-1]):
+        band = frame[: video.BAND].astype(int)
+        assert np.abs(band - video.BAND_COLOUR).max(axis=2).mean() < 40  # the band, mostly its colour
+        assert (band.min(axis=2) > 180).mean() > 0.01  # with white text on it
+        assert _colour_share(frame, video.GOAL_COLOUR) > 2e-4  # the goal's ring
+        bottom = frame[-60:].astype(int)
+        box = video.verdict_text(result)
+        assert box.startswith("SUCCESS") or box.startswith("FAILURE")
+        green, red = (20, 120, 40), (170, 25, 25)
+        assert _colour_share(bottom, green if result.success else red) > 0.05  # the verdict's box
+    png = np.asarray(iio.imread(still))
+    assert png.shape == (480, 640, 3) and _colour_share(png[: video.BAND], video.BAND_COLOUR, 20) > 0.5
+
+
+def test_the_verdict_in_words_says_the_distance():
+    from types import SimpleNamespace
+
+    from youbot_capstone.physics.video import verdict_text
+
+    ok = SimpleNamespace(throw_target=None, landing_error_m=None, success=True, position_error_m=0.0032,
+                         yaw_error_rad=np.radians(0.4), reasons=[])
+    assert verdict_text(ok) == "SUCCESS: the cube rests at the goal, 3.2 mm and 0.4° off"
+    bad = SimpleNamespace(throw_target=None, landing_error_m=None, success=False, position_error_m=0.25,
+                          yaw_error_rad=0.0, reasons=["the cube was never grasped"])
+    assert verdict_text(bad) == "FAILURE: the cube was never grasped (250 mm from the goal)"
+    throw = SimpleNamespace(throw_target=[0.3, -1.2], landing_error_m=0.0026, success=True, position_error_m=0.1,
+                            yaw_error_rad=0.0, reasons=[])
+    assert verdict_text(throw) == "SUCCESS: the cube landed 2.6 mm from the target"

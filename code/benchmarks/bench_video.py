@@ -88,12 +88,13 @@ def _film_states(task, configs):
     player.run(record)
     physics_ms = (time.process_time() - t0) * 1e3 / len(lines)
     scratch = mujoco.MjData(model)
-    chassis, cube = np.empty((len(lines), 3)), np.empty((len(lines), 3))
+    points = np.empty((len(lines), 3, 3))
+    points[:, 2] = (float(task.cube_goal[0]), float(task.cube_goal[1]), 0.0)
     for k, qpos in enumerate(states):
         scratch.qpos[:] = qpos
         mujoco.mj_kinematics(model, scratch)
-        chassis[k], cube[k] = scratch.xpos[backend.index.chassis_body], scratch.xpos[backend.index.cube_body]
-    lookat, distance = video.camera_path(chassis, cube, 25)
+        points[k, 0], points[k, 1] = scratch.xpos[backend.index.cube_body], scratch.site_xpos[backend.index.ee_site]
+    lookat, distance = video.framing(points, 25)
     backend.close()
     return model, states, lookat, distance, physics_ms
 

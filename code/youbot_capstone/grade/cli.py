@@ -117,7 +117,7 @@ def run_grade(args: argparse.Namespace) -> int:
     print(text_report(report))
     if html is not None:
         try:
-            write_html(html, html_report(report))
+            write_html(html, html_report(report, html))
         except OSError as exc:
             return _fail(f"--html: cannot write {html}: {exc.strerror or exc}")
         from ..errors import safe_text

@@ -4,10 +4,18 @@ The physics run is ``replay``'s (the MuJoCo backend); a frame is taken at every 
 is a multiple of 1/fps, so the video lasts as long as the CSV (0.01 s a line): ``ceil(N·0.01·fps)``
 frames.  The replay records the scene's positions (``qpos``) at each such line; the frames are then
 rendered from those states (``frames.FrameRenderer``), in ``jobs`` processes at once (each with its
-own offscreen context, writing into shared memory), and piped to ffmpeg in order.  The camera looks
-at the midpoint of the chassis and the cube from a fixed direction, backing off as they separate,
-smoothed so it does not jitter.  The goal (green) and the start (blue) are outlined on the floor;
-neither is respondable.
+own offscreen context, writing into shared memory), and piped to ffmpeg in order.
+
+What a viewer sees (``framing``, ``captions``, ``draw_overlay``):
+
+* the camera looks from a fixed direction at the cube, the gripper and the goal (a throw's target),
+  as close as keeps all three inside the frame: the action stays large, the goal is in view from
+  the first frame, and the chassis may leave the frame while the cube is far from it;
+* a caption band on top: the time, the phase of the eight segments (from the CSV's gripper
+  column: the course's 63-line gripper holds start at its changes) and the gripper's state;
+* the goal ringed in green and labelled (a throw's target in orange), over the translucent outline
+  the scene draws on the floor (the start's is blue); neither is respondable;
+* over the last seconds of the film, the replay's verdict and the cube's distance from the goal.
 """
 
 from __future__ import annotations
@@ -16,12 +24,13 @@ import importlib
 import math
 import multiprocessing
 import os
+import re
 import sys
 import time
 from collections import deque
 from collections.abc import Iterator, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -34,15 +43,10 @@ from .frames import FrameRenderer
 from .mujoco_backend import MujocoBackend
 from .scene import MissingSimDependency, PhysicsParameters
 
-__all__ = ["render_video", "frame_lines", "import_imageio"]
+__all__ = ["render_video", "frame_lines", "framing", "phases", "draw_overlay", "import_imageio"]
 
 CAMERA_AZIMUTH = 135.0  # [deg] looking from behind-left of the start (+x is ahead of the default robot)
 CAMERA_ELEVATION = -30.0  # [deg]
-CAMERA_MIN_DISTANCE = 1.0  # [m] distance when chassis and cube coincide: the whole youBot in view
-CAMERA_SPREAD = (
-    0.9  # [m per m] extra distance per metre between chassis and cube (the 4:3 view is ~1.1·d wide)
-)
-CAMERA_LAG = 0.5  # [s] time constant of the camera's smoothing
 VIDEO_HINT = 'videos need imageio and imageio-ffmpeg: pip install -e ".[sim]"'
 
 #: libx264 settings: ``veryfast`` at CRF 21 matches the PSNR the earlier ``medium`` at CRF 25 had
@@ -57,6 +61,303 @@ def import_imageio() -> Any:
     except ImportError as exc:
         raise MissingSimDependency(VIDEO_HINT) from exc
     return iio
+
+
+#: The framing: the cube, the gripper and the goal fill at most this share of the frame's half-width
+#: and half-height from its centre (the rest: the cube's and gripper's own size, the caption band).
+FRAME_FILL = (0.72, 0.62)
+FRAMING_MIN_DISTANCE = 1.4  # [m] closest the camera comes (cube, gripper and goal together: the arm in view)
+FRAMING_WINDOW = 0.6  # [s] each frame's distance is the largest needed within ± this, so the framing
+#: leads fast motion (a throw) instead of following it
+FRAMING_SMOOTH = 0.35  # [s] time constant of the zero-phase smoothing of the aim and the distance
+FOVY = 45.0  # [deg] MuJoCo's default vertical field of view (the scene sets none)
+GRIPPER_HOLD = 0.63  # [s] the course's gripper segments: 63 CSV lines from the change of the gripper column
+VERDICT_SECONDS = 3.0  # [s] the verdict shows over the film's last seconds
+BAND = 44  # [px] height of the caption band (two lines)
+GOAL_COLOUR, TARGET_COLOUR = (40, 200, 70), (255, 150, 20)
+
+
+def framing(
+    points: NDArray[np.float64],
+    fps: float,
+    *,
+    aspect: float = 4 / 3,
+    azimuth: float = 135.0,
+    elevation: float = -30.0,
+    fovy: float = FOVY,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The camera of each frame: (lookat (F, 3) [m], distance (F,) [m]) that keeps ``points`` (F, K, 3)
+    — the cube, the gripper, the goal — inside ``FRAME_FILL`` of a free camera's view from
+    ``azimuth``/``elevation`` [deg], as close as that allows (at least ``FRAMING_MIN_DISTANCE``).
+
+    The aim is the middle of each frame's bounding box; the distance is the largest any point needs
+    within ``FRAMING_WINDOW`` of the frame.  Both are smoothed forwards and backwards by a first-order
+    filter of ``FRAMING_SMOOTH`` (no lag: the whole film is known before it is rendered).
+
+    Example Input: ``framing(np.zeros((3, 2, 3)), 25)``
+    Output: lookat ``[[0, 0, 0]] * 3``, distance ``[1.0] * 3``
+    """
+    P = np.asarray(points, dtype=float)
+    az, el = math.radians(azimuth), math.radians(elevation)
+    forward = np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    aim = 0.5 * (P.min(axis=1) + P.max(axis=1))  # (F, 3)
+    # centred on the points as the camera sees them: the middle of their extents across the view
+    across = (P - aim[:, None, :]) @ np.stack([right, up]).T  # (F, K, 2)
+    aim += 0.5 * (across.min(axis=1) + across.max(axis=1)) @ np.stack([right, up])
+    rel = P - aim[:, None, :]
+    tan_v = math.tan(math.radians(fovy) / 2)
+    tan_x, tan_y = FRAME_FILL[0] * tan_v * aspect, FRAME_FILL[1] * tan_v
+    depth = rel @ forward  # beyond the aim: farther from the camera
+    need = np.maximum(np.abs(rel @ right) / tan_x, np.abs(rel @ up) / tan_y) - depth
+    need = np.maximum(need.max(axis=1), FRAMING_MIN_DISTANCE)
+    half = max(0, int(round(FRAMING_WINDOW * fps)))
+    padded = np.pad(need, half, mode="edge")
+    window = np.lib.stride_tricks.sliding_window_view(padded, 2 * half + 1).max(axis=1)
+    alpha = 1.0 - math.exp(-1.0 / (fps * FRAMING_SMOOTH))
+    return _smooth(aim, alpha), _smooth(window[:, None], alpha)[:, 0]
+
+
+def _smooth(x: NDArray[np.float64], alpha: float) -> NDArray[np.float64]:
+    """``x`` (F, D) through a first-order filter forwards, then backwards (zero phase)."""
+    out = np.array(x, dtype=float)
+    for rows in (range(1, len(out)), range(len(out) - 2, -1, -1)):
+        step = 1 if rows.step == 1 else -1
+        for k in rows:
+            out[k] = out[k - step] + alpha * (out[k] - out[k - step])
+    return out
+
+
+class Caption(NamedTuple):
+    """What the overlay writes and marks on one frame."""
+
+    time: float  #: [s] the CSV line's time
+    phase: str  #: the band's first line, after the time: the phase of the segments
+    gripper: str  #: its second line: the gripper's state
+    verdict: str | None  #: the replay's verdict (the film's last seconds), else None
+    ok: bool  #: the verdict is a success (green) or not (red)
+    marks: tuple[tuple[tuple[float, float, float], str, tuple[int, int, int]], ...]  #: (point [m], label, RGB)
+
+
+def phases(gripper: npt.ArrayLike, throw: bool = False) -> list[tuple[str, str]]:
+    """(phase, gripper state) of each CSV line, from the gripper column alone.
+
+    The eight segments of a pick and place, named from the gripper's changes: the course's gripper
+    segments (3 and 7) are ``GRIPPER_HOLD`` long and start where the column changes; what comes
+    before, between and after them is segments 1-2, 4-6 and 8.  A throw lets go mid-swing.
+
+    Example Input: ``phases([0] * 2 + [1] * 70 + [0] * 70)[0]``
+    Output: ``("segments 1-2: to the cube", "open")``
+    """
+    g = np.asarray(gripper, dtype=float) > 0.5
+    hold = int(round(GRIPPER_HOLD / DT))
+    changes = np.flatnonzero(g[1:] != g[:-1]) + 1
+    close = next((int(i) for i in changes if g[i]), None)
+    open_ = next((int(i) for i in changes if close is not None and i > close and not g[i]), None)
+    out = []
+    for i in range(len(g)):
+        if close is None or i < close:
+            out.append(("segments 1-2: to the cube", "closed" if g[i] else "open"))
+        elif i < close + hold and (open_ is None or i < open_):
+            out.append(("segment 3: grasping the cube", "closing"))
+        elif open_ is None or i < open_:
+            out.append(("wind-up and swing: the cube held" if throw else
+                        "segments 4-6: carrying the cube to the goal", "closed"))
+        elif i < open_ + hold:
+            out.append(("released: the cube in flight" if throw else "segment 7: letting go of the cube", "opening"))
+        else:
+            out.append(("after the throw" if throw else "segment 8: backing away", "open"))
+    return out
+
+
+def verdict_text(result: ReplayResult) -> str:
+    """The verdict in a line: what the physics did and how far the cube is from the goal (the target).
+
+    Example Input: a successful pick and place whose cube ends 3.2 mm and 0.4° from the goal
+    Output: ``"SUCCESS: the cube rests at the goal, 3.2 mm and 0.4° off"``
+    """
+    if result.throw_target is not None and result.landing_error_m is not None:
+        where = f"landed {1000 * result.landing_error_m:.1f} mm from the target"
+        return f"SUCCESS: the cube {where}" if result.success else f"FAILURE: the cube {where}"
+    off = f"{1000 * result.position_error_m:.1f} mm and {math.degrees(result.yaw_error_rad):.1f}° off"
+    if result.success:
+        return f"SUCCESS: the cube rests at the goal, {off}"
+    reason = result.reasons[0] if result.reasons else "not at the goal"
+    return f"FAILURE: {reason} ({1000 * result.position_error_m:.0f} mm from the goal)"
+
+
+def captions(task: Any, configs: NDArray[np.float64], lines: Sequence[int], result: ReplayResult,
+             fps: float) -> list[Caption]:
+    """The caption of each rendered line ``lines`` of ``configs``: time, phase, gripper, the verdict over
+    the last ``VERDICT_SECONDS`` and the goal (or the throw's target) to mark."""
+    throw_target = getattr(task, "throw_target", None)
+    if throw_target is not None:
+        marks = (((float(throw_target[0]), float(throw_target[1]), 0.0), "target", TARGET_COLOUR),)
+    else:
+        marks = (((float(task.cube_goal[0]), float(task.cube_goal[1]), 0.0), "goal", GOAL_COLOUR),)
+    named = phases(configs[:, 12], throw_target is not None)
+    verdict = verdict_text(result)
+    last = (len(configs) - 1) * DT
+    out = []
+    for line in lines:
+        t = line * DT
+        phase, state = named[line]
+        out.append(Caption(t, phase, f"gripper: {state}",
+                           verdict if t >= last - VERDICT_SECONDS else None, bool(result.success), marks))
+    return out
+
+
+_FONTS: dict[int, Any] = {}
+_MASKS: dict[tuple[str, int], NDArray[np.uint8]] = {}  #: (text, size) → its coverage (alpha) mask
+
+
+def _font(size: int) -> Any:
+    from PIL import ImageFont
+
+    if size not in _FONTS:
+        _FONTS[size] = ImageFont.load_default(size=size)
+    return _FONTS[size]
+
+
+def _mask(text: str, size: int, stroke: int = 0) -> NDArray[np.uint8]:
+    """The coverage (0-255) of ``text`` in the overlay's font, ``size`` px, from its ascent line, with
+    ``stroke`` px of outline around it; made once a process (the captions repeat)."""
+    key = (text, size * 16 + stroke)
+    mask = _MASKS.get(key)
+    if mask is None:
+        from PIL import Image, ImageDraw
+
+        font = _font(size)
+        left, top, right, bottom = font.getbbox(text, stroke_width=stroke)
+        img = Image.new("L", (max(1, right - min(0, left)), max(1, bottom - min(0, top))), 0)
+        ImageDraw.Draw(img).text((-min(0, left), -min(0, top)), text, font=font, fill=255, stroke_width=stroke,
+                                 stroke_fill=255 if stroke else None)
+        mask = _MASKS[key] = np.asarray(img, dtype=np.uint8)
+    return mask
+
+
+def _blit(frame: NDArray[np.uint8], mask: NDArray[np.uint8], x: int, y: int, colour: tuple[int, int, int]) -> int:
+    """Paint ``colour`` into ``frame`` through ``mask`` with its top left at (x, y), clipped to the frame;
+    returns the mask's width (the pen's advance)."""
+    h, w = mask.shape
+    x0, y0, x1, y1 = max(0, x), max(0, y), min(frame.shape[1], x + w), min(frame.shape[0], y + h)
+    if x1 > x0 and y1 > y0:
+        a = mask[y0 - y : y1 - y, x0 - x : x1 - x, None].astype(np.uint16)
+        region = frame[y0:y1, x0:x1]
+        region[:] = (region * (255 - a) + np.array(colour, np.uint16) * a + 127) // 255
+    return w
+
+
+def _text(frame: NDArray[np.uint8], text: str, x: int, y: int, size: int, colour: tuple[int, int, int],
+          outline: tuple[int, int, int] | None = None) -> int:
+    """Write ``text`` at (x, y) (top left); a digit-bearing text character by character from cached
+    masks (a new time every frame costs no font rendering); returns the x after it."""
+    pen = float(x)
+    for part in _PARTS.findall(text):
+        if not part.isspace():
+            if outline is not None:
+                _blit(frame, _mask(part, size, 1), int(round(pen)) - 1, y - 1, outline)
+            _blit(frame, _mask(part, size), int(round(pen)), y, colour)
+        pen += _advance(part, size)
+    return int(round(pen))
+
+
+_PARTS = re.compile(r"\d|[^\d]+")  #: a text's parts: each digit alone, the runs between them whole
+_ADVANCES: dict[tuple[str, int], float] = {}
+
+
+def _advance(part: str, size: int) -> float:
+    key = (part, size)
+    if key not in _ADVANCES:
+        _ADVANCES[key] = float(_font(size).getlength(part))
+    return _ADVANCES[key]
+
+
+_RINGS: dict[int, NDArray[np.uint8]] = {}
+
+
+def _ring(radius: int, width: int) -> NDArray[np.uint8]:
+    """An antialiased elliptical ring (the floor seen at an angle: 0.6 as high as wide), as a mask."""
+    key = radius * 100 + width
+    if key not in _RINGS:
+        yy, xx = np.mgrid[-radius - width : radius + width + 1, -radius - width : radius + width + 1].astype(float)
+        r = np.hypot(xx, yy / 0.6)
+        _RINGS[key] = (np.clip(width / 2 + 0.5 - np.abs(r - radius), 0.0, 1.0) * 255).astype(np.uint8)
+    return _RINGS[key]
+
+
+BAND_COLOUR = (34, 34, 34)  #: the caption band's background (opaque: it is cached whole)
+_BANDS: dict[tuple[str, str, int], NDArray[np.uint8]] = {}
+_GLYPHS: dict[str, NDArray[np.uint8]] = {}
+
+
+def _time_end() -> int:
+    """[px] where the time's digits end: after "t = " and room for "99.99"."""
+    return 10 + int(round(_advance("t = ", 16) + _advance("99.99", 16)))
+
+
+def _glyph(ch: str) -> NDArray[np.uint8]:
+    """One character of the time on the band's background, as an RGB patch one advance wide."""
+    if ch not in _GLYPHS:
+        patch = np.empty((19, max(1, int(round(_advance(ch, 16)))), 3), np.uint8)  # line 1: rows 5-23
+        patch[:] = BAND_COLOUR
+        if not ch.isspace():
+            _blit(patch, _mask(ch, 16), 0, 0, (255, 255, 255))
+        _GLYPHS[ch] = patch
+    return _GLYPHS[ch]
+
+
+def _band(phase: str, gripper: str, width: int) -> NDArray[np.uint8]:
+    """The caption band without the time's digits: "t = ", " s", the phase and the gripper line."""
+    key = (phase, gripper, width)
+    band = _BANDS.get(key)
+    if band is None:
+        if len(_BANDS) > 64:  # a film has a handful of phases; a long-lived process stays small
+            _BANDS.clear()
+        band = np.empty((BAND, width, 3), np.uint8)
+        band[:] = BAND_COLOUR
+        _text(band, "t = ", 10, 5, 16, (255, 255, 255))
+        end = _text(band, " s", _time_end(), 5, 16, (255, 255, 255))
+        _text(band, phase, end + 16, 5, 16, (255, 255, 255))
+        _text(band, gripper, 10, 25, 15, (215, 215, 215))
+        _BANDS[key] = band
+    return band
+
+
+def draw_overlay(frame: NDArray[np.uint8], caption: Caption, project: Any) -> None:
+    """Draw ``caption`` on ``frame`` (H, W, 3, top row first) in place: the band on top, the rings
+    around the marked points (``project``: world points (K, 3) → pixels (K, 2) from the top left, or
+    None when one is behind the camera) and the verdict box at the bottom.
+
+    Everything is a blit of a cached mask (about a tenth of a millisecond a frame): the text's masks
+    come from Pillow's default font, made once a process."""
+    h, w = frame.shape[:2]
+    pixels = project(np.array([p for p, _, _ in caption.marks], dtype=float)) if caption.marks else None
+    if pixels is not None:
+        for (x, y), (_, label, colour) in zip(pixels, caption.marks):
+            if -40 <= x <= w + 40 and -40 <= y <= h + 40:
+                r = 17
+                dark, light = _ring(r, 5), _ring(r, 3)
+                _blit(frame, dark, int(round(x)) - dark.shape[1] // 2, int(round(y)) - dark.shape[0] // 2, (0, 0, 0))
+                _blit(frame, light, int(round(x)) - light.shape[1] // 2, int(round(y)) - light.shape[0] // 2, colour)
+                m = _mask(label, 15)
+                _text(frame, label, int(round(x)) - m.shape[1] // 2, int(round(y)) - 32, 15, colour, (0, 0, 0))
+    frame[:BAND] = _band(caption.phase, caption.gripper, w)
+    x = _time_end()
+    for ch in reversed(f"{caption.time:5.2f}"):  # the time right-aligned, from cached patches
+        patch = _glyph(ch)
+        x -= patch.shape[1]
+        frame[5 : 5 + patch.shape[0], x : x + patch.shape[1]] = patch
+    if caption.verdict is not None:
+        m = _mask(caption.verdict, 17)
+        bw, bh = m.shape[1] + 20, m.shape[0] + 14
+        x0, y0 = (w - bw) // 2, h - bh - 8
+        box = frame[y0 : y0 + bh, x0 : x0 + bw]
+        box[:] = (255, 255, 255)
+        box[1:-1, 1:-1] = (20, 120, 40) if caption.ok else (170, 25, 25)
+        _blit(frame, m, x0 + 10, y0 + 7, (255, 255, 255))
 
 
 def frame_lines(n_lines: int, fps: float) -> list[int]:
@@ -97,43 +398,6 @@ class _ProgressBar:
         if self.enabled and self.tty:
             sys.stderr.write("\n")
             sys.stderr.flush()
-
-
-def camera_path(
-    chassis: NDArray[np.float64], cube: NDArray[np.float64], fps: float, target: npt.ArrayLike | None = None
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """The camera of each rendered line: (lookat (F, 3) [m], distance (F,) [m]).
-
-    It aims at the midpoint of chassis and cube (x, y of each, (F, ≥2)) at 0.15 m and backs off as
-    they separate, each smoothed by a first-order lag of ``CAMERA_LAG`` at ``fps`` frames a second.
-    A throw's ``target`` (x, y) is kept in view too: the camera aims at the middle of the three
-    points' bounding box and backs off with the box's diagonal.
-
-    Example Input: ``camera_path(np.zeros((2, 2)), np.ones((2, 2)), 25)``
-    Output: lookat ``[[0.5, 0.5, 0.15]] * 2``, distance ``[1 + 0.9·√2] * 2``
-    """
-    alpha = 1.0 - math.exp(-1.0 / (fps * CAMERA_LAG))
-    lookat = np.empty((len(chassis), 3))
-    distance = np.empty(len(chassis))
-    state: NDArray[np.float64] | None = None
-    dist = 0.0
-    extra = None if target is None else np.asarray(target, dtype=float)[:2]
-    for k, (ch, cu) in enumerate(zip(chassis, cube, strict=True)):
-        if extra is None:
-            aim = np.array([(ch[0] + cu[0]) / 2, (ch[1] + cu[1]) / 2, 0.15])
-            d = CAMERA_MIN_DISTANCE + CAMERA_SPREAD * math.hypot(ch[0] - cu[0], ch[1] - cu[1])
-        else:
-            pts = np.array([ch[:2], cu[:2], extra])
-            lo, hi = pts.min(axis=0), pts.max(axis=0)
-            aim = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, 0.15])
-            d = CAMERA_MIN_DISTANCE + CAMERA_SPREAD * math.hypot(*(hi - lo))
-        if state is None:
-            state, dist = aim, d
-        else:
-            state = state + alpha * (aim - state)
-            dist += alpha * (d - dist)
-        lookat[k], distance[k] = state, dist
-    return lookat, distance
 
 
 # --- rendering, in this process or in worker processes ------------------------------------------
@@ -183,20 +447,55 @@ def _stop_renderer() -> None:
     _RENDER.clear()
 
 
-_State = tuple[NDArray[np.float64], NDArray[np.float64], float]  # qpos, lookat [m], distance [m]
+_State = tuple[NDArray[np.float64], NDArray[np.float64], float, "Caption | None"]  # qpos, lookat, distance, caption
+
+
+def _projector(renderer: FrameRenderer) -> Any:
+    """World points (K, 3) → pixels (K, 2), from the top left, through the camera of ``renderer``'s
+    last frame (None if one is not in front of its near plane)."""
+    mujoco, scn = renderer.mujoco, renderer.scene
+    camera = mujoco.mjv_averageCamera(scn.camera[0], scn.camera[1])
+    width, height = renderer.width, renderer.height
+
+    def project(points: NDArray[np.float64]) -> NDArray[np.float64] | None:
+        f, u = np.array(camera.forward, dtype=float), np.array(camera.up, dtype=float)
+        basis = np.array([np.cross(f, u), u, f])
+        near, bottom, top = float(camera.frustum_near), float(camera.frustum_bottom), float(camera.frustum_top)
+        pixel = (top - bottom) / height
+        view = (np.asarray(points, dtype=float).reshape(-1, 3) - np.array(camera.pos, dtype=float)) @ basis.T
+        if not view[:, 2].min() > near:
+            return None
+        xy = view[:, :2] * (near / view[:, 2])[:, None]
+        col = (xy[:, 0] - float(camera.frustum_center)) / pixel + 0.5 * width
+        row = height - (xy[:, 1] - bottom) / pixel
+        return np.stack([col, row], axis=1)
+
+    return project
 
 
 def _render_frames(batch: Sequence[_State]) -> list[bytes]:
-    """Render (qpos, lookat, distance) states with this process's renderer: RGB bytes (H·W·3) each."""
-    render = _RENDER["renderer"].render
-    return [render(qpos, lookat, distance) for qpos, lookat, distance in batch]
+    """Render (qpos, lookat, distance, caption) states with this process's renderer: RGB bytes (H·W·3)
+    each, the caption drawn over."""
+    renderer = _RENDER["renderer"]
+    out = []
+    for qpos, lookat, distance, caption in batch:
+        if caption is None:
+            out.append(renderer.render(qpos, lookat, distance))
+            continue
+        frame = np.empty((renderer.height, renderer.width, 3), np.uint8)
+        renderer.render_into(qpos, lookat, distance, frame)
+        draw_overlay(frame, caption, _projector(renderer))
+        out.append(frame.tobytes())
+    return out
 
 
 def _render_shared(batch: Sequence[_State], first: int) -> None:
     """Render ``batch`` into the shared frames ``first``, ``first + 1``, … (a worker)."""
-    render_into, slots = _RENDER["renderer"].render_into, _RENDER["slots"]
-    for j, (qpos, lookat, distance) in enumerate(batch):
-        render_into(qpos, lookat, distance, slots[first + j])
+    renderer, slots = _RENDER["renderer"], _RENDER["slots"]
+    for j, (qpos, lookat, distance, caption) in enumerate(batch):
+        renderer.render_into(qpos, lookat, distance, slots[first + j])
+        if caption is not None:
+            draw_overlay(slots[first + j], caption, _projector(renderer))
 
 
 def _pooled_frames(pool: Any, batches: list[Sequence[_State]], slots: NDArray[np.uint8]) -> Iterator[Any]:
@@ -259,6 +558,7 @@ def render_video(
     still: tuple[float, str | Path] | None = None,
     jobs: int | None = None,
     antialias: bool = True,
+    overlay: bool = True,
 ) -> ReplayResult:
     """Replay ``configs`` with physics (MuJoCo) and write the video to ``path`` (atomically); return the result.
 
@@ -289,6 +589,9 @@ def render_video(
         in one sample a pixel, rectangles around the robot, cube and markers multisampled — the
         frame one multisampled pass draws, for two thirds of its CPU).  Off, a frame costs about
         half again less on a software renderer, but the silhouettes show steps.
+    overlay : bool
+        Draw the caption band (time, phase, gripper), the goal's ring and, at the end, the verdict
+        (``draw_overlay``); off, the frames are the scene alone.
 
     Returns
     -------
@@ -357,16 +660,21 @@ def render_video(
         player.hold(hold)
         result = player.result(hold, 0.0)
 
-        # The camera follows the chassis and the cube as the frames' kinematics place them.
+        # The camera frames the cube, the gripper and the goal (the throw's target) as the frames'
+        # kinematics place them; the captions come from the CSV and the verdict.
         mujoco, scratch = backend.mujoco, backend.mujoco.MjData(model)
-        chassis, cube = np.empty((len(shown), 3)), np.empty((len(shown), 3))
+        goal = task.cube_goal if throw_target is None else throw_target
+        points = np.empty((len(shown), 3, 3))
+        points[:, 2] = (float(goal[0]), float(goal[1]), 0.0)
         for k, qpos in enumerate(states):
             scratch.qpos[:] = qpos
             mujoco.mj_kinematics(model, scratch)
-            chassis[k] = scratch.xpos[backend.index.chassis_body]
-            cube[k] = scratch.xpos[backend.index.cube_body]
-        lookat, distance = camera_path(chassis, cube, fps, throw_target)
-        work = [(states[k], lookat[k], float(distance[k])) for k in range(len(shown))]
+            points[k, 0] = scratch.xpos[backend.index.cube_body]
+            points[k, 1] = scratch.site_xpos[backend.index.ee_site]
+        lookat, distance = framing(points, fps, aspect=width / height, azimuth=CAMERA_AZIMUTH,
+                                   elevation=CAMERA_ELEVATION)
+        notes = captions(task, c, shown, result, fps) if overlay else [None] * len(shown)
+        work = [(states[k], lookat[k], float(distance[k]), notes[k]) for k in range(len(shown))]
 
         # Raw RGB bytes straight into ffmpeg's pipe (no per-frame checks or copies), which encodes
         # in its own process while the frames are rendered.
