@@ -190,7 +190,7 @@ def _colour_share(frame: np.ndarray, rgb, tol: int = 40) -> float:
 
 def test_the_video_says_where_it_is_and_how_it_ended(tmp_path):
     """A short film: the caption band on every frame, the goal ringed in green from the first frame,
-    the verdict box over its last seconds (here: the whole of it), and the still is a frame of it."""
+    the verdict box over its last second (here: the whole of it), and the still is a frame of it."""
     iio = pytest.importorskip("imageio.v2")
     pytest.importorskip("imageio_ffmpeg")
     from youbot_capstone.physics import video
@@ -231,3 +231,26 @@ def test_the_verdict_in_words_says_the_distance():
     throw = SimpleNamespace(throw_target=[0.3, -1.2], landing_error_m=0.0026, success=True, position_error_m=0.1,
                             yaw_error_rad=0.0, reasons=[])
     assert verdict_text(throw) == "SUCCESS: the cube landed 2.6 mm from the target"
+
+
+def test_the_verdict_shows_once_the_outcome_is_on_screen():
+    from types import SimpleNamespace
+
+    from youbot_capstone.physics.video import GRIPPER_HOLD, captions
+
+    configs = np.zeros((1001, 13))
+    configs[100:600, 12] = 1  # closes at 1.00 s, opens at 6.00 s; the film lasts 10 s
+    result = SimpleNamespace(throw_target=None, landing_error_m=None, success=True, position_error_m=0.001,
+                             yaw_error_rad=0.0, reasons=[])
+    task = SimpleNamespace(cube_goal=[0.0, -1.0, 0.0], throw_target=None)
+    lines = list(range(0, 1001, 4))
+    shown = [c.time for c in captions(task, configs, lines, result, 25) if c.verdict is not None]
+    assert shown[0] == pytest.approx(6.0 + GRIPPER_HOLD, abs=0.04) and shown[-1] == 10.0
+    throw = SimpleNamespace(cube_goal=[0.3, -1.2, 0.0], throw_target=np.array([0.3, -1.2]))
+    heights = np.where(np.array(lines) * 0.01 < 6.4, 0.3, 0.025)  # the thrown cube comes down at 6.4 s
+    thrown = SimpleNamespace(**{**vars(result), "throw_target": [0.3, -1.2], "landing_error_m": 0.002})
+    shown = [c.time for c in captions(throw, configs, lines, thrown, 25, heights) if c.verdict is not None]
+    assert shown[0] == pytest.approx(6.4, abs=0.04)
+    configs[:, 12] = 0  # never closes: the verdict over the last second only
+    shown = [c.time for c in captions(task, configs, lines, result, 25) if c.verdict is not None]
+    assert shown[0] == pytest.approx(9.0, abs=0.04)

@@ -15,7 +15,8 @@ What a viewer sees (``framing``, ``captions``, ``draw_overlay``):
   column: the course's 63-line gripper holds start at its changes) and the gripper's state;
 * the goal ringed in green and labelled (a throw's target in orange), over the translucent outline
   the scene draws on the floor (the start's is blue); neither is respondable;
-* over the last seconds of the film, the replay's verdict and the cube's distance from the goal.
+* once the cube is put down (a thrown cube comes down), the replay's verdict and the cube's
+  distance from the goal (the target).
 """
 
 from __future__ import annotations
@@ -72,7 +73,8 @@ FRAMING_WINDOW = 0.6  # [s] each frame's distance is the largest needed within Â
 FRAMING_SMOOTH = 0.35  # [s] time constant of the zero-phase smoothing of the aim and the distance
 FOVY = 45.0  # [deg] MuJoCo's default vertical field of view (the scene sets none)
 GRIPPER_HOLD = 0.63  # [s] the course's gripper segments: 63 CSV lines from the change of the gripper column
-VERDICT_SECONDS = 3.0  # [s] the verdict shows over the film's last seconds
+VERDICT_SECONDS = 1.0  # [s] without a release, the verdict shows over the film's last second
+LANDED = 0.03  # [m] a thrown cube's centre this low (0.025 resting) has come down
 BAND = 44  # [px] height of the caption band (two lines)
 GOAL_COLOUR, TARGET_COLOUR = (40, 200, 70), (255, 150, 20)
 
@@ -136,7 +138,7 @@ class Caption(NamedTuple):
     time: float  #: [s] the CSV line's time
     phase: str  #: the band's first line, after the time: the phase of the segments
     gripper: str  #: its second line: the gripper's state
-    verdict: str | None  #: the replay's verdict (the film's last seconds), else None
+    verdict: str | None  #: the replay's verdict once the outcome is on screen, else None
     ok: bool  #: the verdict is a success (green) or not (red)
     marks: tuple[tuple[tuple[float, float, float], str, tuple[int, int, int]], ...]  #: (point [m], label, RGB)
 
@@ -189,9 +191,15 @@ def verdict_text(result: ReplayResult) -> str:
 
 
 def captions(task: Any, configs: NDArray[np.float64], lines: Sequence[int], result: ReplayResult,
-             fps: float) -> list[Caption]:
-    """The caption of each rendered line ``lines`` of ``configs``: time, phase, gripper, the verdict over
-    the last ``VERDICT_SECONDS`` and the goal (or the throw's target) to mark."""
+             fps: float, cube_z: npt.ArrayLike | None = None) -> list[Caption]:
+    """The caption of each rendered line ``lines`` of ``configs``: time, phase, gripper, the verdict and
+    the goal (or the throw's target) to mark.
+
+    The verdict shows once the outcome is on screen, never before: from the end of the release (the
+    gripper's open hold, ``GRIPPER_HOLD``) of a pick and place, from the frame a thrown cube comes down
+    (``cube_z`` [m], the cube's height in each rendered line, at most ``LANDED``); over the film's last
+    ``VERDICT_SECONDS`` when the gripper never lets go (or a thrown cube never comes down).
+    """
     throw_target = getattr(task, "throw_target", None)
     if throw_target is not None:
         marks = (((float(throw_target[0]), float(throw_target[1]), 0.0), "target", TARGET_COLOUR),)
@@ -200,12 +208,21 @@ def captions(task: Any, configs: NDArray[np.float64], lines: Sequence[int], resu
     named = phases(configs[:, 12], throw_target is not None)
     verdict = verdict_text(result)
     last = (len(configs) - 1) * DT
+    shown_from = last - VERDICT_SECONDS
+    released = [i for i in range(1, len(named)) if named[i][1] == "opening" and named[i - 1][1] != "opening"]
+    if released:
+        start = released[-1] * DT + (0.0 if throw_target is not None else GRIPPER_HOLD)
+        if throw_target is not None and cube_z is not None:
+            z = np.asarray(cube_z, dtype=float)
+            down = [line for line, h in zip(lines, z) if line * DT >= start and h <= LANDED]
+            start = down[0] * DT if down else shown_from
+        shown_from = min(start, last)
     out = []
     for line in lines:
         t = line * DT
         phase, state = named[line]
-        out.append(Caption(t, phase, f"gripper: {state}",
-                           verdict if t >= last - VERDICT_SECONDS else None, bool(result.success), marks))
+        out.append(Caption(t, phase, f"gripper: {state}", verdict if t >= shown_from - 1e-9 else None,
+                           bool(result.success), marks))
     return out
 
 
@@ -673,7 +690,7 @@ def render_video(
             points[k, 1] = scratch.site_xpos[backend.index.ee_site]
         lookat, distance = framing(points, fps, aspect=width / height, azimuth=CAMERA_AZIMUTH,
                                    elevation=CAMERA_ELEVATION)
-        notes = captions(task, c, shown, result, fps) if overlay else [None] * len(shown)
+        notes = captions(task, c, shown, result, fps, points[:, 0, 2]) if overlay else [None] * len(shown)
         work = [(states[k], lookat[k], float(distance[k]), notes[k]) for k in range(len(shown))]
 
         # Raw RGB bytes straight into ffmpeg's pipe (no per-frame checks or copies), which encodes
