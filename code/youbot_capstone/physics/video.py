@@ -9,8 +9,9 @@ own offscreen context, writing into shared memory), and piped to ffmpeg in order
 What a viewer sees (``framing``, ``captions``, ``draw_overlay``):
 
 * the camera looks from a fixed direction at the cube, the gripper and the goal (a throw's target),
-  as close as keeps all three inside the frame: the action stays large, the goal is in view from
-  the first frame, and the chassis may leave the frame while the cube is far from it;
+  as close as keeps all three inside the frame (and no closer than ``FRAMING_MIN_DISTANCE``): the
+  goal is in view from the first frame, and the chassis may leave the frame while the cube is far
+  from it;
 * a caption band on top: the time, the phase of the eight segments (from the CSV's gripper
   column: the course's 63-line gripper holds start at its changes) and the gripper's state;
 * the goal ringed in green and labelled (a throw's target in orange), over the translucent outline
@@ -92,12 +93,12 @@ def framing(
     — the cube, the gripper, the goal — inside ``FRAME_FILL`` of a free camera's view from
     ``azimuth``/``elevation`` [deg], as close as that allows (at least ``FRAMING_MIN_DISTANCE``).
 
-    The aim is the middle of each frame's bounding box; the distance is the largest any point needs
-    within ``FRAMING_WINDOW`` of the frame.  Both are smoothed forwards and backwards by a first-order
+    The aim is the middle of the points' extents across the view; the distance is the largest any
+    point needs within ``FRAMING_WINDOW`` of the frame.  Both are smoothed forwards and backwards by a first-order
     filter of ``FRAMING_SMOOTH`` (no lag: the whole film is known before it is rendered).
 
     Example Input: ``framing(np.zeros((3, 2, 3)), 25)``
-    Output: lookat ``[[0, 0, 0]] * 3``, distance ``[1.0] * 3``
+    Output: lookat ``[[0, 0, 0]] * 3``, distance ``[1.4] * 3`` (``FRAMING_MIN_DISTANCE``)
     """
     P = np.asarray(points, dtype=float)
     az, el = math.radians(azimuth), math.radians(elevation)
