@@ -194,7 +194,7 @@ def run_grade(args: argparse.Namespace) -> int:
     print(text_report(report))
     if html is not None:
         try:
-            write_html(html, html_report(report), inputs)
+            write_html(html, html_report(report, html), inputs)
         except OSError as exc:  # files.OutputError: one line naming --html
             return _fail(str(exc), as_json)
         from ..errors import safe_text
@@ -220,7 +220,7 @@ def _run_class(path: Path, options: dict[str, Any], html: Path | None, as_json: 
         try:
             for n, r in enumerate(cr.reports, start=1):
                 page = html.with_name(f"{html.stem}-{n:03d}.html")
-                write_html(page, html_report(r), inputs)
+                write_html(page, html_report(r, page), inputs)
                 links.append(page.name)
             write_html(html, class_html_index(cr, links), inputs)
         except OSError as exc:  # files.OutputError: one line naming --html
