@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import base64
 import json
+import os
 from html import escape
 from pathlib import Path
 from urllib.parse import quote, unquote, urlparse
