@@ -44,10 +44,9 @@ F = np.array(
 )
 #: H(0) = F⁺ (Eq. 13.33 at the chassis): the wheel speeds that give the body twist (ω_bz, v_bx, v_by).
 H0 = (1.0 / r) * np.array([[-(l + w), 1.0, -1.0], [l + w, 1.0, 1.0], [l + w, 1.0, -1.0], [-(l + w), 1.0, 1.0]])
-#: F⁺ as numpy's SVD pseudoinverse computes it: H0 to within 2e-14.  The planners (``throw.swing``,
-#: ``obstacles.planner``) turn chassis motions into wheel angles with it and the control loop uses H0;
-#: the committed results were made so (either one in place of the other moves their last digits).
-F_PINV = np.linalg.pinv(F)
+#: F⁺, the one pseudoinverse of F everywhere: the control loop (as H0) and the planners
+#: (``throw.swing``, ``obstacles.planner``) turn chassis motions into wheel speeds with it.
+F_PINV = H0
 #: F6 embeds F in a 6-vector twist (0, 0, ω_bz, v_bx, v_by, 0).
 F6 = np.vstack((np.zeros((2, 4)), F, np.zeros((1, 4))))
 

@@ -32,6 +32,7 @@ from numpy.typing import NDArray
 
 from ..collision import min_clearance
 from ..errors import EXIT_FAILED, PlanningError, UserError
+from ..lie import rotation_angles
 from ..trajectory_generator import _time_scaling
 from ..youbot import (
     ARM_BASE_X,
@@ -427,10 +428,7 @@ def path_costs(
     joint angle changes / ``SPEED_SHARE`` of their limits."""
     dp = np.linalg.norm(np.diff(poses[:, :3, 3], axis=0), axis=1)
     rel = np.einsum("nji,njk->nik", poses[:-1, :3, :3], poses[1:, :3, :3])
-    # arccos, not lie.rotation_angles: the committed results/obstacles were planned with it (the two
-    # differ in the last bits, which move X_err's 10th digit); its error on a dense path's small steps
-    # (~1e-8 rad) is far below anything a time parametrisation can tell
-    dtheta = np.arccos(np.clip((np.trace(rel, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0))
+    dtheta = rotation_angles(rel)  # atan2 of the skew part and the trace: accurate at every angle
     wheels = np.abs(_wheel_rates(configs)).max(axis=1)
     joints = np.abs(np.diff(configs[:, 3:8], axis=0)).max(axis=1)
     return np.maximum.reduce([
