@@ -68,6 +68,19 @@ def test_grade_html_over_the_submission_being_graded_is_refused(tmp_path, capsys
     assert listing(tmp_path) == ["SUB.zip", "hard.zip", "soft.zip"]
 
 
+def test_grade_html_over_a_file_of_the_submission_folder_is_refused(tmp_path, capsys):
+    sub = tmp_path / "sub"
+    sub.mkdir()
+    (sub / "README.txt").write_text("a submission", encoding="utf-8")
+    (sub / "youbot.csv").write_text(GOOD_ROW + "\n", encoding="utf-8")
+    before = (sub / "youbot.csv").read_bytes()
+    assert main(["grade", str(sub), "--html", str(sub / "youbot.csv"), "--no-physics"]) == 2
+    one_line_error(capsys, "a file of the submission being graded")
+    assert (sub / "youbot.csv").read_bytes() == before
+    main(["grade", str(sub), "--html", str(sub / "report.html"), "--no-physics"])  # a new file there is allowed
+    assert (sub / "report.html").is_file() and (sub / "youbot.csv").read_bytes() == before
+
+
 def test_reference_out_over_its_task_file_is_refused(tmp_path, capsys):
     folder = task_folder(tmp_path, "# my task\n")
     (tmp_path / "link.toml").symlink_to(folder / "task.toml")
@@ -476,6 +489,20 @@ def test_printed_paths_are_escaped_under_a_strict_utf8_stdout(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "youbot_capstone.cli", "reference", str(folder), "--out",
                            os.fsdecode(raw.replace(b"d\xff", b"r\xff"))], capture_output=True, timeout=120, env=env)
     assert proc.returncode == 0 and proc.stderr == b"" and b"\x1b" not in proc.stdout, proc.stderr
+
+
+def test_a_closed_stdout_pipe_ends_without_a_traceback(tmp_path):
+    # `drive --out /dev/stdout | head -1`: the reader goes away before the last line is printed
+    for _ in range(3):
+        proc = subprocess.Popen([sys.executable, "-m", "youbot_capstone.cli", "drive", "--sample", "forward",
+                                 "--out", "/dev/stdout"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                cwd=tmp_path)
+        proc.stdout.readline()
+        proc.stdout.close()
+        err = proc.stderr.read().decode()
+        proc.wait(timeout=120)
+        assert "Traceback" not in err and proc.returncode in (0, 2, 141), (proc.returncode, err)
+        assert err == "" or (err.count("\n") == 1 and err.startswith("error: --out: ")), err
 
 
 # --- cause 8: accepted silently, or half done --------------------------------------------------------

@@ -10,6 +10,8 @@ use them, so neither imports the other.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
 import re
 import sys
 from collections.abc import Callable
@@ -20,6 +22,7 @@ from .errors import UserError, safe_text
 __all__ = ["EXIT_USAGE", "NEGATIVE_NUMBER", "UsageError", "OneLineParser", "fail", "run_guarded"]
 
 EXIT_USAGE = 2
+EXIT_BROKEN_PIPE = 141  #: 128 + SIGPIPE: what a shell reports for a tool whose reader went away
 #: An argument argparse must take as a value, not an option, although it starts with "-": a negative
 #: number in any notation Python's float() reads (-1, -.5, -1e-3, -inf, -nan), or a list of them
 #: separated by commas or semicolons (``--tse-initial -1e-3,0,1,0``).  argparse's own pattern knows
@@ -74,3 +77,8 @@ def run_guarded(func: Callable[[argparse.Namespace], int], args: argparse.Namesp
     except KeyboardInterrupt:
         print("interrupted: no output file was left half-written", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader of stdout stopped (``| head``): end quietly, as Unix tools do
+        with contextlib.suppress(OSError):
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())  # so the interpreter's last flush does not fail again
+        return EXIT_BROKEN_PIPE

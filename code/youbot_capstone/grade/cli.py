@@ -157,6 +157,9 @@ def run_grade(args: argparse.Namespace) -> int:
         try:  # before grading: not the submission, not a folder or device, a writable folder (not append-only)
             if Path(html).is_dir():
                 return _fail(f"--html: {html} is a folder", as_json)
+            if _inside_submission(Path(html), Path(args.path)):
+                return _fail(f"--html: {html} is a file of the submission being graded (PATH); write the report "
+                             "elsewhere", as_json)
             output_target(html, "--html", inputs=inputs, create=False)
         except (UserError, OSError) as exc:
             return _fail(str(exc), as_json)
@@ -203,6 +206,17 @@ def run_grade(args: argparse.Namespace) -> int:
     if as_json:
         print(json_line(report))
     return report.exit_code
+
+
+def _inside_submission(html: Path, path: Path) -> bool:
+    """Whether ``html`` names an existing file (or link) inside the submission folder ``path``: each of
+    its files is one of grade's inputs, never to be written over (a new file there is allowed)."""
+    try:
+        if not (html.exists() or html.is_symlink()) or path.is_symlink() or not path.is_dir():
+            return False
+        return html.resolve().is_relative_to(path.resolve()) or html.absolute().is_relative_to(path.absolute())
+    except (OSError, RuntimeError):  # a link loop or an unreadable folder: output_target says what is wrong
+        return False
 
 
 def _run_class(path: Path, options: dict[str, Any], html: Path | None, as_json: bool,
