@@ -112,10 +112,10 @@ def parse_tse(tokens: list[str]) -> Any:
 
 
 def default_jobs() -> int:
-    """Processes for the replays: the idle CPUs (the CPU count less the load average), 1 to 4.
+    """Processes for the replays: the idle CPUs (the CPU count less the 1-minute ``os.getloadavg()``), 1 to 4.
 
     A replay takes a fraction of a second; on cores other work already keeps busy, more processes
-    only share them (and pay their start), so a loaded machine gets one.
+    only share them (and pay their start), so with every core busy it takes one.
     """
     import os
 
