@@ -21,7 +21,7 @@ from youbot_capstone.csv_io import csv_text
 from youbot_capstone.grade import FAIL, PASS, SKIP, WARN, grade
 from youbot_capstone.grade.archive import ArchiveError, unpacked
 from youbot_capstone.grade.physics_items import PhysicsPlan, physics_item
-from youbot_capstone.grade.readme import MAX_NUMBERS, find_pose, numbers
+from youbot_capstone.grade.readme import MAX_NUMBERS, find_pose, mostly_words, numbers
 from youbot_capstone.grade.tables import read_table
 from youbot_capstone.lie import se3_exp
 from youbot_capstone.youbot import end_effector_pose
@@ -291,6 +291,15 @@ def test_a_readme_that_is_not_words_is_read_by_hand(tmp_path):
     (t / "README.txt").write_text(" ".join(["\u25a1\u25a0\u2592%$#"] * 200))
     r = item(grade(t, physics=False), "best", "README")
     assert r.verdict == WARN and "read it by hand" in r.reason
+
+
+@pytest.mark.parametrize("text", [
+    "youbot-capstone: feedforward + PI control; see results/*/README.txt",
+    "Kp=1.5, Ki=0 (FF+P). X_err converges by t=2.3s; code in code/run_best.py",
+    "Le contrôleur FF+PI converge ; voir Xerr.csv et youbot.mp4",
+])
+def test_a_short_readme_of_names_paths_and_gains_is_words(text):
+    assert mostly_words(text)
 
 
 @pytest.mark.parametrize("text", [

@@ -140,8 +140,20 @@ def mostly_words(text: str) -> bool:
     tokens = text.split()[:20_000]
     if sum(ch.isalpha() for ch in text[:MAX_README_CHARS]) < 20 or not tokens:
         return False
-    wordy = sum(1 for tok in tokens if re.fullmatch(r"[\W_]*[A-Za-z][a-z]*[\W_]*|[\W_]*[-+]?[\d.,]+[\W_]*", tok))
+    wordy = sum(1 for tok in tokens if _wordy(tok))
     return wordy >= WORDS_SHARE * len(tokens)
+
+
+#: What may stand inside a word of a README beside letters and digits: ``youbot-capstone``, ``X_err``,
+#: ``Kp=1.5``, ``FF+PI``, ``results/best/README.txt``, ``0.6rad``, ``it's``, ``34.38°``.
+_JOINERS = frozenset("-_/.=+*:'’,°^%()[]{}<>~#&|\\")
+
+
+def _wordy(token: str) -> bool:
+    """Whether ``token`` reads as a word, a number, a name or a path (any script's letters): at least one
+    letter or digit, and nothing but letters, digits and the joiners a text uses.  Symbols, box
+    characters, replacement characters and control bytes (a binary file read as text) are not."""
+    return any(ch.isalnum() for ch in token) and all(ch.isalnum() or ch in _JOINERS for ch in token)
 
 
 def numbers(text: str) -> list[tuple[float, bool, int, int]]:
