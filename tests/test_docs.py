@@ -105,7 +105,7 @@ def test_no_diary_words_in_the_help(command):
 
 #: Top-level modules a missing optional extra makes unimportable, and the extra to install.
 EXTRAS = {"mujoco": "sim", "imageio": "sim", "imageio_ffmpeg": "sim", "pybullet": "bullet", "ompl": "plan",
-          "distributed": "cluster", "dask": "cluster", "odepy": "ode", "pypdf": "grade",
+          "distributed": "cluster", "dask": "cluster", "pypdf": "grade",
           "nbclient": "notebook", "nbformat": "notebook"}
 
 

@@ -15,7 +15,7 @@ import pytest
 from conftest import ROOT
 
 #: The top-level modules of the extras sim, plan, bullet, ode and cluster.
-OPTIONAL = ("mujoco", "imageio", "imageio_ffmpeg", "ompl", "pybullet", "odepy", "distributed", "dask")
+OPTIONAL = ("mujoco", "imageio", "imageio_ffmpeg", "ompl", "pybullet", "distributed", "dask")
 
 CORE_ONLY = f"""
 import importlib.abc, runpy, sys
