@@ -158,7 +158,7 @@ def test_replay_video_into_an_immutable_folder_fails_before_any_work(tmp_path, c
 
     monkeypatch.setattr(physics_cli, "render_video", no_work)
     monkeypatch.setattr(physics_cli, "replay", no_work)
-    monkeypatch.setattr(errors, "_inode_flags", lambda path: errors._FS_IMMUTABLE_FL if path == locked else 0)
+    monkeypatch.setattr(errors, "inode_flags", lambda path, **_: errors.FS_IMMUTABLE_FL if path == locked else 0)
     assert main(["replay", str(folder), "--video", str(locked / "v.mp4")]) == 2
     one_line_error(capsys, "immutable")
     monkeypatch.undo()
@@ -327,7 +327,7 @@ def test_append_only_output_folder_is_refused_before_anything_is_written(tmp_pat
     (folder / "youbot.csv").write_text("previous\n")
     from youbot_capstone import errors
 
-    monkeypatch.setattr(errors, "_inode_flags", lambda path: errors._FS_APPEND_FL if path == folder else 0)
+    monkeypatch.setattr(errors, "inode_flags", lambda path, **_: errors.FS_APPEND_FL if path == folder else 0)
     assert main(["run", str(folder)]) == 2
     one_line_error(capsys, "append-only")
     assert sorted(os.listdir(folder)) == ["task.toml", "youbot.csv"]

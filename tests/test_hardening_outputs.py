@@ -434,7 +434,7 @@ def test_an_immutable_existing_output_is_refused_before_any_work(tmp_path, capsy
     (folder / "youbot.csv").write_text("\n".join([GOOD_ROW] * 3) + "\n")
     old = tmp_path / "old.png"
     old.write_bytes(b"png")
-    monkeypatch.setattr(files, "_file_flags", lambda path: files._FS_IMMUTABLE_FL if path == old else 0)
+    monkeypatch.setattr(files, "inode_flags", lambda path, **_: files.FS_IMMUTABLE_FL if path == old else 0)
     with pytest.raises(OutputError, match="immutable"):
         output_target(old, "--still")
     assert main(["drive", "--sample", "spin", "--out", str(old)]) == 2
@@ -529,7 +529,7 @@ def test_half_done_cases_are_refused_or_done_whole(tmp_path, capsys, monkeypatch
 
     locked = tmp_path / "locked"
     locked.mkdir()
-    monkeypatch.setattr(errors, "_inode_flags", lambda path: errors._FS_APPEND_FL if path == locked else 0)
+    monkeypatch.setattr(errors, "inode_flags", lambda path, **_: errors.FS_APPEND_FL if path == locked else 0)
     assert main(["grade", str(tmp_path / "none"), "--html", str(locked / "r.html")]) == 2
     one_line_error(capsys, "append-only")
     assert listing(locked) == []

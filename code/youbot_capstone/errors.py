@@ -239,16 +239,20 @@ def is_dir(path: Path) -> bool:
 
 
 _FS_IOC_GETFLAGS = 0x80086601  # Linux ioctl: the inode flags chattr sets
-_FS_IMMUTABLE_FL, _FS_APPEND_FL = 0x10, 0x20
+FS_IMMUTABLE_FL, FS_APPEND_FL = 0x10, 0x20  # chattr +i, +a
 
 
-def _inode_flags(path: Path) -> int:
-    """chattr flags of a folder (Linux; 0 where they cannot be read)."""
+def inode_flags(path: Path, *, folder: bool = True) -> int:
+    """chattr flags of a folder, or with ``folder=False`` of a file (Linux; 0 where they cannot be read).
+
+    The file is opened without blocking and without becoming a controlling terminal (a FIFO or a
+    terminal device opens at once)."""
     try:
         import array
         import fcntl
 
-        fd = os.open(path, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+        mode = getattr(os, "O_DIRECTORY", 0) if folder else getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0)
+        fd = os.open(path, os.O_RDONLY | mode)
     except (ImportError, OSError):
         return 0
     try:
@@ -280,10 +284,10 @@ def folder_problem(path: Path, *, create: bool = True) -> str | None:
             return f"no folder {shown}"
         if not p.is_dir():
             return f"cannot create the folder {shown}: {safe_text(str(p), limit=MAX_ECHO)} is not a folder"
-        flags = _inode_flags(p)
-        if flags & _FS_IMMUTABLE_FL:
+        flags = inode_flags(p)
+        if flags & FS_IMMUTABLE_FL:
             return f"cannot write into {safe_text(str(p), limit=MAX_ECHO)}: the folder is immutable (chattr +i)"
-        if flags & _FS_APPEND_FL:
+        if flags & FS_APPEND_FL:
             return (f"cannot write into {safe_text(str(p), limit=MAX_ECHO)}: the folder is append-only "
                     "(chattr +a), so outputs could not be renamed into place nor temporaries removed")
         if not os.access(p, os.W_OK | os.X_OK):

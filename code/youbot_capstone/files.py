@@ -42,7 +42,16 @@ from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
-from .errors import MAX_ECHO, UserError, folder_problem, path_problem, safe_text
+from .errors import (
+    FS_APPEND_FL,
+    FS_IMMUTABLE_FL,
+    MAX_ECHO,
+    UserError,
+    folder_problem,
+    inode_flags,
+    path_problem,
+    safe_text,
+)
 
 __all__ = [
     "OutputError",
@@ -138,29 +147,6 @@ def _kind(mode: int) -> str:
     return "it is not a regular file, a character device or a FIFO"
 
 
-_FS_IOC_GETFLAGS = 0x80086601  # Linux ioctl: the inode flags chattr sets
-_FS_IMMUTABLE_FL, _FS_APPEND_FL = 0x10, 0x20
-
-
-def _file_flags(path: Path) -> int:
-    """chattr flags of a regular file (Linux; 0 where they cannot be read)."""
-    try:
-        import array
-        import fcntl
-
-        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0))
-    except (ImportError, OSError):
-        return 0
-    try:
-        buf = array.array("l", [0])
-        fcntl.ioctl(fd, _FS_IOC_GETFLAGS, buf, True)
-        return int(buf[0])
-    except OSError:
-        return 0
-    finally:
-        os.close(fd)
-
-
 def resolve(path: str | os.PathLike[str], option: str = "output") -> Target:
     """The ``Target`` of ``path`` as it is now, or ``OutputError`` for what is never written."""
     raw = os.fspath(path)
@@ -235,7 +221,7 @@ def output_target(path: str | os.PathLike[str], option: str, *,
     problem = folder_problem(parent, create=create)
     if problem is not None:
         raise OutputError(option, problem)
-    if target.path.exists() and _file_flags(target.path) & (_FS_IMMUTABLE_FL | _FS_APPEND_FL):
+    if target.path.exists() and inode_flags(target.path, folder=False) & (FS_IMMUTABLE_FL | FS_APPEND_FL):
         raise OutputError(option, f"{_shown(path)} is immutable or append-only (chattr +i / +a): it cannot be "
                           "replaced")
     return target
