@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import importlib
 import math
-import operator
 import os
 import sys
 from collections.abc import Sequence
@@ -38,8 +37,8 @@ import numpy as np
 import numpy.typing as npt
 from numpy.typing import NDArray
 
-from ..youbot import CUBE_SIZE, FINGER_LENGTH, end_effector_pose, pose_floats
-from .core import CONTACTS, FINGER_MAX, FINGER_MIN, Observation
+from ..youbot import CUBE_SIZE, FINGER_LENGTH, end_effector_pose
+from .core import CONTACTS, FINGER_MAX, FINGER_MIN, Observation, PalmPath, rotation_between
 from .scene import FINGER_THICKNESS, FINGER_WIDTH, MissingSimDependency
 
 __all__ = [
@@ -260,8 +259,7 @@ class BulletBackend:
         self._g_dt = GRAVITY * self.timestep
         self._kp = p.finger_gain * self.timestep  # Bullet's position gain is per step
         self._target = math.nan  # the finger target the motors have now
-        self._q: list[float] | None = None  # the configuration one step on, and its T_se rows
-        self._T: Sequence[Sequence[float]] = ()
+        self._palm = PalmPath()  # T_se of each step and of the next
 
     # -- lifecycle -------------------------------------------------------------------------------
 
@@ -284,7 +282,7 @@ class BulletBackend:
         """The palm at the {e} of ``joints`` (``columns`` order), at rest; both fingers at ``finger`` [m]."""
         pb, cid = self.pb, self.client
         T = end_effector_pose(joints)
-        self._q = None
+        self._palm.reset()
         pb.resetBasePositionAndOrientation(self.palm, T[:3, 3].tolist(), _quat(T), physicsClientId=cid)
         pb.resetBaseVelocity(self.palm, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], physicsClientId=cid)
         for link in (0, 1):
@@ -299,24 +297,11 @@ class BulletBackend:
         T_se(joints + rates·dt) within the step; each finger's motor drives it towards ``target`` [m].
         """
         pb, cid, p, dt = self.pb, self.client, self.params, self.timestep
-        q0 = np.asarray(joints, dtype=float)[:8].tolist()
-        r = np.asarray(rates, dtype=float)[:8].tolist()
-        # The pose one step on is usually the next step's pose: keep it (FK is most of the Python cost;
-        # scalar kinematics per step beat vectorising a line's steps, whose small arrays cost more).
-        if self._q is not None and sum(map(abs, map(operator.sub, q0, self._q))) < 1e-12:
-            T0 = self._T
-        else:
-            T0 = pose_floats(q0)
-        if any(r):
-            q1 = [a + dt * b for a, b in zip(q0, r)]
-            T1 = pose_floats(q1)
-        else:  # the robot holds still (pre-roll, gripper changes, final hold)
-            q1, T1 = q0, T0
-        self._q, self._T = q1, T1
+        T0, T1 = self._palm.poses(joints, rates, dt)
         # Bullet integrates semi-implicitly (v += g·dt, then x += v·dt, contacts solved on the new v):
         # starting the step g·dt faster upwards cancels gravity on the palm and its fingers exactly.
         v = [(T1[0][3] - T0[0][3]) / dt, (T1[1][3] - T0[1][3]) / dt, (T1[2][3] - T0[2][3]) / dt + self._g_dt]
-        w = [c / dt for c in _rotation_between(T0, T1)]
+        w = [c / dt for c in rotation_between(T0, T1)]
         pb.resetBasePositionAndOrientation(self.palm, [T0[0][3], T0[1][3], T0[2][3]], _quat(T0), physicsClientId=cid)
         pb.resetBaseVelocity(self.palm, v, w, physicsClientId=cid)
         if target != self._target:
@@ -406,29 +391,6 @@ class BulletBackend:
         pad_floor = any(c[8] <= near for c in pb.getContactPoints(self.palm, self.floor, physicsClientId=cid))
         cube_floor = any(c[8] <= near for c in pb.getContactPoints(self.cube, self.floor, physicsClientId=cid))
         return {0, 1} <= on_cube, pad_floor, cube_floor
-
-
-def _rotation_between(T0: Sequence[Sequence[float]], T1: Sequence[Sequence[float]]) -> tuple[float, float, float]:
-    """Exponential coordinates (world frame) of R1 R0ᵀ, a small rotation (one physics step of the palm).
-
-    The skew-part formula is exact for angles well below π; a step turns the palm by far less than a
-    radian (it would take > 300 rad/s), so the near-half-turn care of ``lie.so3_log`` is not needed.
-    """
-    (a00, a01, a02, _), (a10, a11, a12, _), (a20, a21, a22, _) = T1[:3]
-    (b00, b01, b02, _), (b10, b11, b12, _), (b20, b21, b22, _) = T0[:3]
-
-    def m(i0: float, i1: float, i2: float, j0: float, j1: float, j2: float) -> float:
-        return i0 * j0 + i1 * j1 + i2 * j2  # entry (i, j) of R1 R0ᵀ: row i of R1 · row j of R0
-
-    ax = m(a20, a21, a22, b10, b11, b12) - m(a10, a11, a12, b20, b21, b22)
-    ay = m(a00, a01, a02, b20, b21, b22) - m(a20, a21, a22, b00, b01, b02)
-    az = m(a10, a11, a12, b00, b01, b02) - m(a00, a01, a02, b10, b11, b12)
-    trace = m(a00, a01, a02, b00, b01, b02) + m(a10, a11, a12, b10, b11, b12) + m(a20, a21, a22, b20, b21, b22)
-    s = 0.5 * math.sqrt(ax * ax + ay * ay + az * az)
-    c = 0.5 * (trace - 1.0)
-    theta = math.atan2(s, c)
-    f = 0.5 if s < 1e-12 else 0.5 * theta / s
-    return f * ax, f * ay, f * az
 
 
 def _quat(m: Sequence[Sequence[float]] | NDArray[np.float64]) -> list[float]:

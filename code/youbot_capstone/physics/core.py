@@ -23,8 +23,9 @@ from __future__ import annotations
 import importlib
 import json
 import math
+import operator
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from typing import Any, NamedTuple, Protocol
 
@@ -34,7 +35,7 @@ from numpy.typing import NDArray
 
 from ..csv_io import validate_configs
 from ..lie import rotation_angle, wrap_quarter_turn
-from ..youbot import CUBE_SIZE, DT, GRIPPER_MAX_OPENING, GRIPPER_MIN_OPENING
+from ..youbot import CUBE_SIZE, DT, GRIPPER_MAX_OPENING, GRIPPER_MIN_OPENING, pose_floats
 from .landing import LANDING_TOLERANCE, MIN_FLIGHT, FlightRecorder, throw_verdict
 
 __all__ = [
@@ -818,3 +819,63 @@ def _replay(task: Any, c: NDArray[np.float64], engine: str, timestep: float, hol
         return player.result(hold, time.perf_counter() - start)
     finally:
         backend.close()
+
+
+class PalmPath:
+    """T_se of a kinematic palm at each physics step and one step on, as the Bullet and ODE backends
+    move it (pose at the step's start, velocity that carries it to the next pose within the step).
+
+    The pose one step on is usually the next step's pose, so it is kept (forward kinematics is most
+    of the Python cost of a step; scalar kinematics per step beat vectorising a line's steps, whose
+    small arrays cost more).
+    """
+
+    __slots__ = ("_q", "_T")
+
+    def __init__(self) -> None:
+        self._q: list[float] | None = None  # the configuration one step on, and its T_se rows
+        self._T: Sequence[Sequence[float]] = ()
+
+    def reset(self) -> None:
+        """Forget the kept pose (the palm was placed anew)."""
+        self._q = None
+
+    def poses(self, joints: npt.ArrayLike, rates: npt.ArrayLike,
+              dt: float) -> tuple[Sequence[Sequence[float]], Sequence[Sequence[float]]]:
+        """(T_se(joints), T_se(joints + rates·dt)) as rows (``youbot.pose_floats``), first 8 columns."""
+        q0 = np.asarray(joints, dtype=float)[:8].tolist()
+        r = np.asarray(rates, dtype=float)[:8].tolist()
+        if self._q is not None and sum(map(abs, map(operator.sub, q0, self._q))) < 1e-12:
+            T0 = self._T
+        else:
+            T0 = pose_floats(q0)
+        if any(r):
+            q1 = [a + dt * b for a, b in zip(q0, r)]
+            T1 = pose_floats(q1)
+        else:  # the robot holds still (pre-roll, gripper changes, final hold)
+            q1, T1 = q0, T0
+        self._q, self._T = q1, T1
+        return T0, T1
+
+
+def rotation_between(T0: Sequence[Sequence[float]], T1: Sequence[Sequence[float]]) -> tuple[float, float, float]:
+    """Exponential coordinates (world frame) of R1 R0ᵀ, a small rotation (one physics step of the palm).
+
+    The skew-part formula is exact for angles well below π; a step turns the palm by far less than a
+    radian (it would take > 300 rad/s), so the near-half-turn care of ``lie.so3_log`` is not needed.
+    """
+    (a00, a01, a02, _), (a10, a11, a12, _), (a20, a21, a22, _) = T1[:3]
+    (b00, b01, b02, _), (b10, b11, b12, _), (b20, b21, b22, _) = T0[:3]
+
+    def m(i0: float, i1: float, i2: float, j0: float, j1: float, j2: float) -> float:
+        return i0 * j0 + i1 * j1 + i2 * j2  # entry (i, j) of R1 R0ᵀ: row i of R1 · row j of R0
+
+    ax = m(a20, a21, a22, b10, b11, b12) - m(a10, a11, a12, b20, b21, b22)
+    ay = m(a00, a01, a02, b20, b21, b22) - m(a20, a21, a22, b00, b01, b02)
+    az = m(a10, a11, a12, b00, b01, b02) - m(a00, a01, a02, b10, b11, b12)
+    trace = m(a00, a01, a02, b00, b01, b02) + m(a10, a11, a12, b10, b11, b12) + m(a20, a21, a22, b20, b21, b22)
+    s = 0.5 * math.sqrt(ax * ax + ay * ay + az * az)
+    c = 0.5 * (trace - 1.0)
+    theta = math.atan2(s, c)
+    f = 0.5 if s < 1e-12 else 0.5 * theta / s
+    return f * ax, f * ay, f * az

@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import ctypes
 import math
-import operator
 from dataclasses import dataclass
 from typing import Any
 
@@ -39,8 +38,7 @@ from numpy.typing import NDArray
 
 from ..youbot import CUBE_SIZE, FINGER_LENGTH, pose_floats
 from . import odelib
-from .bullet import _rotation_between
-from .core import CONTACTS, FINGER_MAX, FINGER_MIN, FINGER_STILL, Observation
+from .core import CONTACTS, FINGER_MAX, FINGER_MIN, FINGER_STILL, Observation, PalmPath, rotation_between
 from .scene import FINGER_THICKNESS, FINGER_WIDTH
 
 __all__ = ["ODE_HINT", "OdeBackend", "OdeParameters", "import_ode"]
@@ -219,8 +217,7 @@ class OdeBackend:
         self._finger_pos = [view(lib.dBodyGetPosition(b), 3) for b, _, _ in self.fingers_]
         self._finger_rot = [view(lib.dBodyGetRotation(b), 12) for b, _, _ in self.fingers_]
         self._R = odelib.dMatrix3()
-        self._q: list[float] | None = None  # the configuration one step on, and its T_se rows
-        self._T: Any = ()
+        self._palm = PalmPath()  # T_se of each step and of the next
 
     def _box_body(self, mass: float, sides: tuple[float, ...]) -> Any:
         """A dynamic body with a box geom of ``sides`` [m] and ``mass`` [kg], its centre at the origin."""
@@ -270,7 +267,7 @@ class OdeBackend:
         """The palm at the {e} of ``joints`` (``columns`` order), at rest; both fingers at ``finger`` [m]."""
         lib = self.lib
         T = pose_floats(np.asarray(joints, dtype=float)[:8].tolist())
-        self._q = None
+        self._palm.reset()
         self._place_palm(T, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
         Tm = np.array(T)
         for (body, _, _), sign in zip(self.fingers_, self.signs, strict=True):
@@ -289,20 +286,9 @@ class OdeBackend:
         towards the left finger's position.
         """
         lib, p, dt = self.lib, self.params, self.timestep
-        q0 = np.asarray(joints, dtype=float)[:8].tolist()
-        r = np.asarray(rates, dtype=float)[:8].tolist()
-        if self._q is not None and sum(map(abs, map(operator.sub, q0, self._q))) < 1e-12:
-            T0 = self._T
-        else:
-            T0 = pose_floats(q0)
-        if any(r):
-            q1 = [a + dt * b for a, b in zip(q0, r)]
-            T1 = pose_floats(q1)
-        else:  # the robot holds still (pre-roll, gripper changes, final hold)
-            q1, T1 = q0, T0
-        self._q, self._T = q1, T1
+        T0, T1 = self._palm.poses(joints, rates, dt)
         v = ((T1[0][3] - T0[0][3]) / dt, (T1[1][3] - T0[1][3]) / dt, (T1[2][3] - T0[2][3]) / dt)
-        wx, wy, wz = _rotation_between(T0, T1)
+        wx, wy, wz = rotation_between(T0, T1)
         self._place_palm(T0, v, (wx / dt, wy / dt, wz / dt))
         (_, _, lead), (_, _, follow) = self.fingers_
         q_lead = lib.dJointGetSliderPosition(lead)
