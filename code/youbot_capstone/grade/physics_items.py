@@ -125,7 +125,10 @@ def _margins_from(probes: list[Any]) -> tuple[str, str, dict[str, Any]]:
         return WARN, f"the margin probe failed ({str(errors[0])[:120]})", {}
     shifts = {k: v for p in probes for k, v in p.shifts.items()}
     replays = sum(p.replays for p in probes)
-    fig = {"margins": {"shifts_m": {k: v.holds_m for k, v in shifts.items()}, "replays": replays,
+    carried = sum(o.how == "carried" for p in probes for o in getattr(p, "outcomes", ()))
+    how = (f"{replays} probe replays" + (f", {carried} of them stopped once the cube sat still in the fingers, "
+                                          f"the put-down computed from that carried pose" if carried else ""))
+    fig = {"margins": {"shifts_m": {k: v.holds_m for k, v in shifts.items()}, "replays": replays, "carried": carried,
                        "smallest_shift_m": min((v.holds_m for v in shifts.values()), default=None),
                        "fails_m": {k: v.fails_m for k, v in shifts.items()},
                        "notes": sorted({n for p in probes for n in p.notes})}}
@@ -138,6 +141,6 @@ def _margins_from(probes: list[Any]) -> tuple[str, str, dict[str, Any]]:
         edge = f", {1000 * worst_dir.fails_m:.0f} mm fails" if worst_dir.fails_m is not None else ""
         return WARN, (f"it arrives, but only just: the cube's start may move only {1000 * smallest:.0f} mm along "
                       f"{worst_dir.direction}{edge} (a margin below {1000 * MARGIN_WARN:.0f} mm; "
-                      f"{replays} probe replays)"), fig
+                      f"{how})"), fig
     return PASS, (f"the cube still arrives with its start moved {1000 * MARGIN_WARN:.0f} mm along the approach and "
-                  f"closing axes, each way ({replays} probe replays)"), fig
+                  f"closing axes, each way ({how})"), fig

@@ -10,18 +10,22 @@ plain replays (and are dropped when their folder's plain replay fails).
 A probe replays the CSV from ``probe_start`` on: the last line, at least ``PROBE_LEAD`` lines before
 the first close, where {e} is ``PROBE_CLEARANCE`` or more above the floor.  Until then only the
 robot moves (in Scene 6 it touches nothing but the cube), so the cube's fate is decided after that
-line; the probe costs the rest of the CSV only.  The plain replay, which gives the verdict, always
+line.  It stops once that fate is decided (``grade.probe.probe_replay``): the cube never grasped or
+dropped away from the goal (fail), or held, lifted and still in the fingers for 0.5 s, when the put-down
+is computed from that carried pose and the CSV's {e} at the release.  The computed put-down is kept
+only when the folder's plain replay confirms it on its own cube (``grade.probe.carry_check``);
+otherwise the probe is replayed to the end.  The plain replay, which gives the verdict, always
 replays the whole CSV.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 import os
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
-from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -45,6 +49,7 @@ class ReplayJob:
     direction: str | None = None  #: a key of ``physics.margins.DIRECTIONS`` for a probe
     shift: float = 0.005  #: [m] the probe's shift
     tolerance: float = 0.001  #: [m] the probe's bisection resolution when the shift fails
+    predict: bool = True  #: a probe may stop once the cube sits still in the fingers (``grade.probe``)
 
 
 def probe_start(configs: NDArray[np.float64]) -> int:
@@ -65,16 +70,26 @@ def run_job(job: ReplayJob) -> Any:
     """Run one job: a ``ReplayResult`` (plain) or a ``Margins`` of one direction (probe)."""
     if job.direction is None:
         from ..physics.replay import replay
+        from .probe import carry_check
 
         r = replay(job.task, job.configs, engine=job.engine)
+        r.carry_confirmed = carry_check(r, job.configs)  # may the probes of this CSV stop at the carry?
         r.trace = None
         return r
-    from ..physics.margins import replay_margins
+    from .probe import probe_margins
 
     cut = probe_start(job.configs)
-    return replay_margins(job.task, job.configs[cut:], engine=job.engine, directions=(job.direction,),
-                          friction=False, shift_limit=job.shift, tolerance=job.tolerance,
-                          nominal=SimpleNamespace(success=True))
+    return probe_margins(job.task, job.configs[cut:], job.direction, engine=job.engine, shift=job.shift,
+                         tolerance=job.tolerance, predict=job.predict)
+
+
+def _carried(result: Any) -> bool:
+    """A probe's result used the carried prediction somewhere."""
+    return any(o.how == "carried" for o in getattr(result, "outcomes", ()))
+
+
+def _confirmed(plain: Any) -> bool:
+    return plain is not None and not isinstance(plain, Exception) and getattr(plain, "carry_confirmed", None) is True
 
 
 def _worker_start() -> None:
@@ -86,6 +101,7 @@ def _preload(jobs: Sequence[ReplayJob]) -> None:
     try:
         from ..physics import margins, replay  # noqa: F401
         from ..physics.core import ENGINES
+        from . import probe  # noqa: F401
 
         for engine in {job.engine for job in jobs}:
             if engine in ENGINES:
@@ -115,6 +131,8 @@ def run_replays(jobs: Sequence[ReplayJob], *, workers: int = 1, client: Any = No
         for i, job in enumerate(jobs):
             if job.direction is not None and keep is not None and not keep(job, plain):
                 continue
+            if job.direction is not None and not _confirmed(plain.get(job.folder)):
+                job = dataclasses.replace(job, predict=False)
             results[i] = call(job)
             if job.direction is None:
                 plain[job.folder] = results[i]
@@ -141,8 +159,11 @@ def run_replays(jobs: Sequence[ReplayJob], *, workers: int = 1, client: Any = No
     for i, job in enumerate(jobs):
         if job.direction is None:
             plain[job.folder] = results[i]
-    if keep is not None:
-        for i, job in enumerate(jobs):
-            if job.direction is not None and not keep(job, plain):
-                results[i] = None
+    for i, job in enumerate(jobs):
+        if job.direction is None:
+            continue
+        if keep is not None and not keep(job, plain):
+            results[i] = None
+        elif _carried(results[i]) and not _confirmed(plain.get(job.folder)):
+            results[i] = call(dataclasses.replace(job, predict=False))  # the plain replay did not confirm it
     return results
