@@ -14,7 +14,8 @@ and prints full / plain (the target: within 2×) beside the load average, with t
 (this process and its workers): on a shared machine the wall time of J processes says little.  ``--class-size N`` also
 grades a folder of N copies of the submission in ``--jobs`` processes.  ``--check-probes`` replays
 each folder's four 5 mm probes on the whole CSV too and prints whether they agree with the probes
-``grade`` runs (from a line shortly before the grasp on: ``grade.replays.probe_start``).
+``grade`` runs (``grade.probe.probe_replay``: from a line shortly before the grasp, stopping once the
+cube's fate is decided), and how each of those stopped.
 """
 
 from __future__ import annotations
@@ -55,10 +56,11 @@ def _cpu() -> float:
 
 
 def check_probes(sub: Path) -> None:
-    """Each 5 mm probe on the whole CSV against the one grade runs (from probe_start on)."""
+    """Each 5 mm probe on the whole CSV against the one grade runs (``probe_replay`` from probe_start on)."""
     from youbot_capstone.csv_io import read_csv
     from youbot_capstone.grade.infer import DEFAULT_CUBE_GOAL, DEFAULT_CUBE_INITIAL, infer_csv
     from youbot_capstone.grade.items import task_for
+    from youbot_capstone.grade.probe import probe_replay
     from youbot_capstone.grade.replays import DIRECTIONS, probe_start
     from youbot_capstone.physics.margins import DIRECTIONS as AXES
     from youbot_capstone.physics.margins import grasp_axes
@@ -73,7 +75,7 @@ def check_probes(sub: Path) -> None:
             task = task_for(DEFAULT_CUBE_INITIAL, DEFAULT_CUBE_GOAL)
         cut = probe_start(C)
         approach, closing = grasp_axes(task, C)
-        same = []
+        same, how, lines = [], [], 0
         for d in DIRECTIONS:
             which, sign = AXES[d]
             u = sign * (approach if which == "approach" else closing)
@@ -81,9 +83,12 @@ def check_probes(sub: Path) -> None:
             moved[0] += 0.005 * u[0]
             moved[1] += 0.005 * u[1]
             t = task.with_changes(cube_initial=moved)
-            whole, part = replay(t, C).success, replay(t, C[cut:]).success
-            same.append(whole == part)
-        print(f"probes of {name}: from line {cut} of {len(C)}; agree with the whole CSV in {sum(same)}/{len(same)}")
+            probe = probe_replay(t, C[cut:])
+            same.append(replay(t, C).success == probe.success)
+            how.append(probe.how)
+            lines += probe.lines
+        print(f"probes of {name}: from line {cut} of {len(C)}, {lines / len(how):.0f} lines each ({', '.join(how)}); "
+              f"agree with the whole CSV in {sum(same)}/{len(same)}")
 
 
 def main(argv: list[str] | None = None) -> None:
