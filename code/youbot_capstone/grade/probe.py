@@ -19,7 +19,8 @@ and stops at the first of:
   ``DECIDED_FAR`` from the goal, and there is no second close (fail).
 * otherwise the end of the CSV and ``replay``'s final hold: ``replay``'s verdict.
 
-An isolated engine (ODE, played in a child process) replays every probe whole.
+An isolated engine (ODE, played in a child process) replays every probe whole; a task with obstacles
+or a throw is never predicted from the carry.
 """
 
 from __future__ import annotations
@@ -129,6 +130,8 @@ def probe_replay(task: Any, configs: NDArray[np.float64], *, engine: str = "mujo
     c = validate_configs(configs)
     closes, opens = _gripper_events(c)
     single = len(closes) == 1 and len(opens) >= 1 and opens[0] > closes[0] and not (opens > closes[0]).sum() > 1
+    if getattr(task, "obstacles", ()) or getattr(task, "throw_target", None) is not None:
+        predict = False  # an obstacle the carried cube might meet, a throw judged by its flight
     if not single or engine_fact(engine, "isolated"):
         return ProbeOutcome(bool(replay(task, c, engine=engine).success), "replayed to the end", len(c))
     close, release = int(closes[0]), int(opens[0])
