@@ -19,8 +19,8 @@ and stops at the first of:
   ``DECIDED_FAR`` from the goal, and there is no second close (fail).
 * otherwise the end of the CSV and ``replay``'s final hold: ``replay``'s verdict.
 
-An isolated engine (ODE, played in a child process) replays every probe whole; a task with obstacles
-or a throw is never predicted from the carry.
+A CSV without exactly one close and one release after it, a task with obstacles or a throw, and an
+isolated engine (ODE, played in a child process) replay every probe whole.
 """
 
 from __future__ import annotations
@@ -56,11 +56,15 @@ class ProbeOutcome:
     predicted: list[float] | None = None  #: [x, y, θ] where the carried pose puts the cube ("carried")
 
 
-def _gripper_events(c: NDArray[np.float64]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+def _one_grasp(c: NDArray[np.float64]) -> tuple[int, int] | None:
+    """(close, release): the lines of the CSV's one close and the one open after it, or None."""
     g = c[:, 12]
     closes = np.flatnonzero((g[1:] == 1.0) & (g[:-1] == 0.0)) + 1
     opens = np.flatnonzero((g[1:] == 0.0) & (g[:-1] == 1.0)) + 1
-    return closes, opens
+    if len(closes) != 1:
+        return None
+    after = opens[opens > closes[0]]
+    return (int(closes[0]), int(after[0])) if len(after) == 1 else None
 
 
 def _in_e(ee_pos: NDArray, ee_rot: NDArray, cube_pos: NDArray, cube_rot: NDArray) -> tuple[NDArray, NDArray]:
@@ -128,13 +132,11 @@ def probe_replay(task: Any, configs: NDArray[np.float64], *, engine: str = "mujo
     from ..youbot import CUBE_SIZE, GRIPPER_MIN_OPENING
 
     c = validate_configs(configs)
-    closes, opens = _gripper_events(c)
-    single = len(closes) == 1 and len(opens) >= 1 and opens[0] > closes[0] and not (opens > closes[0]).sum() > 1
-    if getattr(task, "obstacles", ()) or getattr(task, "throw_target", None) is not None:
-        predict = False  # an obstacle the carried cube might meet, a throw judged by its flight
-    if not single or engine_fact(engine, "isolated"):
+    grasp = _one_grasp(c)
+    other = bool(getattr(task, "obstacles", ())) or getattr(task, "throw_target", None) is not None
+    if grasp is None or other or engine_fact(engine, "isolated"):
         return ProbeOutcome(bool(replay(task, c, engine=engine).success), "replayed to the end", len(c))
-    close, release = int(closes[0]), int(opens[0])
+    close, release = grasp
     goal = np.asarray(task.cube_goal, dtype=float)
     backend = make_backend(engine, task, timestep=float(engine_fact(engine, "default_timestep")))
     try:
@@ -176,10 +178,10 @@ def carry_check(result: Any, configs: NDArray[np.float64]) -> bool | None:
 
     tr = result.trace
     c = np.asarray(configs, dtype=float)
-    closes, opens = _gripper_events(c)
-    if tr is None or len(closes) != 1 or not len(opens) or opens[0] < closes[0] or (opens > closes[0]).sum() > 1:
+    grasp = _one_grasp(c)
+    if tr is None or grasp is None:
         return None
-    close, release, goal = int(closes[0]), int(opens[0]), np.asarray(result.cube_goal, dtype=float)
+    (close, release), goal = grasp, np.asarray(result.cube_goal, dtype=float)
     for i in range(close, release):
         if _carried_at(c, tr, i, release, c[:, 12]):
             guess = _predict(c, tr, i, release, goal)
