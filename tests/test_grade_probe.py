@@ -82,3 +82,31 @@ def test_a_probe_is_replayed_to_the_end_when_the_plain_replay_does_not_confirm_t
     got = run_replays([ReplayJob(**job), ReplayJob(**job, direction="approach+")])
     assert got[0].carry_confirmed is False and [o.how for o in got[1].outcomes] == ["replayed to the end"]
     assert got[1].shifts["approach+"].holds_m == 0.005
+
+
+class _Done:
+    def __init__(self, value):
+        self.value = value
+
+    def result(self):
+        return self.value
+
+
+class _Client:
+    """A stand-in for a Dask client: runs each job here, as the workers would, all before any result is read."""
+
+    def map(self, fn, jobs, pure=False):
+        return [_Done(fn(job)) for job in jobs]
+
+    def cancel(self, futures):
+        pass
+
+
+def test_probes_run_beside_an_unconfirmed_plain_replay_are_replayed_to_the_end(monkeypatch):
+    import youbot_capstone.grade.probe as probe
+
+    task, C = _case("best")
+    job = dict(folder=0, task=task, configs=C)
+    monkeypatch.setattr(probe, "carry_check", lambda result, configs: False)
+    got = run_replays([ReplayJob(**job), ReplayJob(**job, direction="closing-")], client=_Client())
+    assert got[0].carry_confirmed is False and [o.how for o in got[1].outcomes] == ["replayed to the end"]
