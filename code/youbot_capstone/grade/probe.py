@@ -15,8 +15,8 @@ and stops at the first of:
   ``replays.run_replays`` replays the probe to the end.
 * **never grasped** — the fingers have closed fully without holding the cube, and there is no second
   close: the cube is left on the floor away from the goal (fail).
-* **dropped** — a lifted cube has left the closed fingers for ``DROP_LINES`` lines more than
-  ``DECIDED_FAR`` from the goal, and there is no second close (fail).
+* **dropped** — a lifted cube has left the closed fingers for ``DROP_LINES`` lines and lies on the
+  floor more than ``DECIDED_FAR`` from the goal, and there is no second close (fail).
 * otherwise the end of the CSV and ``replay``'s final hold: ``replay``'s verdict.
 
 A CSV without exactly one close and one release after it, a task with obstacles or a throw, and an
@@ -155,7 +155,7 @@ def probe_replay(task: Any, configs: NDArray[np.float64], *, engine: str = "mujo
                 if far:
                     return ProbeOutcome(False, "never grasped", i + 1)
             out_of_hand = 0 if held else out_of_hand + 1
-            if lifted_seen and out_of_hand >= DROP_LINES and far:
+            if lifted_seen and out_of_hand >= DROP_LINES and far and tr.cube_on_floor[i]:
                 return ProbeOutcome(False, "dropped", i + 1)
             if predict and _carried_at(c, tr, i, release, grip):
                 guess = _predict(c, tr, i, release, goal)
