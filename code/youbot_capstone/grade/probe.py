@@ -157,7 +157,7 @@ def probe_replay(task: Any, configs: NDArray[np.float64], *, engine: str = "mujo
             out_of_hand = 0 if held else out_of_hand + 1
             if lifted_seen and out_of_hand >= DROP_LINES and far and tr.cube_on_floor[i]:
                 return ProbeOutcome(False, "dropped", i + 1)
-            if predict and _carried_at(c, tr, i, release, grip):
+            if predict and lifted_seen and _carried_at(c, tr, i, release, grip):
                 guess = _predict(c, tr, i, release, goal)
                 predict = False  # one attempt: a carried pose that would not set the cube down is replayed on
                 if guess is not None:
