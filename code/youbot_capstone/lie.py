@@ -21,6 +21,7 @@ import numpy.typing as npt
 from numpy.typing import NDArray
 
 __all__ = [
+    "TWIST_COMPONENTS",
     "skew",
     "so3_exp",
     "so3_log",
@@ -37,6 +38,9 @@ __all__ = [
     "relative_twists",
     "wrap_quarter_turn",
 ]
+
+#: The names of a twist's six components in the book's order (ω, v), as X_err's columns are labelled.
+TWIST_COMPONENTS = ("ωx", "ωy", "ωz", "vx", "vy", "vz")
 
 # Below this angle the series expansions are used: their truncation error (θ⁴/120 relative) is
 # below 1e-17 there, while the closed forms lose digits to cancellation (1 - cos θ ≈ θ²/2).

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .lie import TWIST_COMPONENTS
 from .simulation import Result
 from .youbot import DT
 
@@ -19,7 +20,7 @@ PLOT_NAME = "Xerr.pdf"
 PNG_NAME = "Xerr.png"
 PLOT_DPI = 80  #: Xerr.png is 720 × 640 pixels
 
-COMPONENTS = ("ωx", "ωy", "ωz", "vx", "vy", "vz")
+COMPONENTS = TWIST_COMPONENTS  #: X_err's six columns
 
 
 @dataclass(frozen=True)

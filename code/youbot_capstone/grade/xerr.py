@@ -39,6 +39,7 @@ import numpy as np
 import numpy.typing as npt
 from numpy.typing import NDArray
 
+from ..lie import TWIST_COMPONENTS
 from ..youbot import DT
 
 __all__ = ["XerrSeries", "time_base", "analyse", "robust_start", "CONVERGED", "COMPONENTS"]
@@ -49,7 +50,7 @@ CROSSING_BAND = 0.02  # a zero crossing counts once the component is 2 % of its 
 SETTLE_HOLD = 0.25  # [s] in the band this long counts as having entered it
 START_JUMP = 0.5  # row 0 set aside when its norm is more than 50 % off the median of rows 1-5 (+ CONVERGED)
 TIME_STEP_RANGE = (1e-5, 1.0)  # [s] median step of a time column: 10 µs (k = 1000) to 1 s
-COMPONENTS = ("ωx", "ωy", "ωz", "vx", "vy", "vz")
+COMPONENTS = TWIST_COMPONENTS  #: X_err's six columns
 
 
 @dataclass
