@@ -18,27 +18,10 @@ import zipfile
 
 import pytest
 
+from test_hardening import GOOD_ROW, one_line_error, task_folder  # the first hardening's helpers
 from youbot_capstone import files
 from youbot_capstone.cli import main
 from youbot_capstone.files import OutputError, output_target
-
-GOOD_ROW = "0.5,-0.2,0.1,0,-0.3,-0.6,-1.3,0.2,0,0,0,0,0"
-
-
-def one_line_error(capsys, contains=""):
-    """The captured stderr is exactly one line starting with 'error: ' (and holding ``contains``)."""
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and err.endswith("\n") and err.startswith("error: "), repr(err)
-    assert contains in err, err
-    assert "Traceback" not in err
-    return err
-
-
-def task_folder(tmp_path, text="", name="t"):
-    folder = tmp_path / name
-    folder.mkdir(parents=True, exist_ok=True)
-    (folder / "task.toml").write_text(text, encoding="utf-8")
-    return folder
 
 
 def cli(*argv, timeout=120, env=None):
